@@ -1,0 +1,132 @@
+"""Minimal-coordinate equations of motion of the two phases (Eqs. 4-5), derived by Lagrange.
+
+The kinetic and potential energies of the five bodies are written in CasADi from the four-bar
+kinematics; mass matrix M, velocity terms C, gravity terms k_g and rolling-resistance terms k_F
+follow by symbolic differentiation, never typed by hand:
+
+    M(q) q_dd + C(q, q_d) = Q_ema + k_g(q) + k_F                                   (Eqs. 4, 5)
+    M = d2T/dq_d2,  C = d/dq(dT/dq_d) q_d - dT/dq,  k_g = -dV/dq,  k_F = (dr_chair/dq)^T F
+
+Recovery (phase 2): q = [gamma, x], lever free of the wheel. Propulsion (phase 1): q = [gamma],
+the chair coupled to the lever by x = i_r R_w (gamma - gamma_0). The chair frame moves along
+the ground line; on a slope phi (> 0 uphill) gravity is tilted in that frame:
+g = -g (sin phi, cos phi). Gear ratio and slope are inputs of every function, so one build
+serves every case of a configuration.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+
+import casadi as ca
+
+from exuchair.kinematics import chain_points, fourbar
+from exuchair.params import Params
+
+
+@dataclass(frozen=True)
+class Energies:
+    """Symbolic kinetic energy T [J], potential energy V [J] and chair position [m]."""
+
+    T: ca.SX
+    V: ca.SX
+    x_chair: ca.SX
+
+
+def _energies(p: Params, gamma, gamma_dot, x, x_dot, phi) -> Energies:
+    """T and V of all bodies for lever angle/speed and chair position/speed (SX)."""
+    fb = fourbar(p)
+    alpha, beta, dalpha, dbeta = fb.symbolic(gamma)
+    pts = chain_points(fb.geometry, gamma, alpha, beta)
+    u, c, lv = p.user, p.chair, p.lever
+    g = p.gravity
+
+    def vel(point):  # velocity of a chair-frame point, chair moving at x_dot
+        r = ca.vertcat(*point)
+        return ca.vertcat(x_dot, 0) + ca.jacobian(r, gamma) * gamma_dot
+
+    def height_work(mass, point):  # m g (x sin phi + y cos phi): potential in the tilted field
+        return mass * g * ((x + point[0]) * ca.sin(phi) + point[1] * ca.cos(phi))
+
+    omega_arm = dalpha * gamma_dot
+    omega_fore = (dalpha + dbeta) * gamma_dot
+    v_ua, v_fa, v_lv = vel(pts["com_upper_arm"]), vel(pts["com_forearm"]), vel(pts["com_lever"])
+    lever_icm = lv.inertia - lv.mass * lv.com**2  # Table 1 inertia is about the pivot
+    carried = c.frame_mass + u.trunk_mass  # trunk rides with the chair frame
+    T = 0.5 * (
+        (carried + c.wheel_mass) * x_dot**2
+        + c.wheel_inertia * (x_dot / c.wheel_radius) ** 2  # rolling without slip
+        + u.upper_arm.mass * ca.dot(v_ua, v_ua) + u.upper_arm.inertia * omega_arm**2
+        + u.forearm.mass * ca.dot(v_fa, v_fa) + u.forearm.inertia * omega_fore**2
+        + lv.mass * ca.dot(v_lv, v_lv) + lever_icm * gamma_dot**2
+    )
+    # Chassis and wheel CoM heights are constant in the chair frame; only x matters for them.
+    V = (height_work(carried + c.wheel_mass, (0.0, 0.0))
+         + height_work(u.upper_arm.mass, pts["com_upper_arm"])
+         + height_work(u.forearm.mass, pts["com_forearm"])
+         + height_work(lv.mass, pts["com_lever"]))
+    return Energies(T, V, x)
+
+
+def lagrange(T, V, q, qd):
+    """M, C, k_g of Lagrange's equations for energies T(q, qd), V(q)."""
+    dT_dqd = ca.gradient(T, qd)
+    M = ca.jacobian(dT_dqd, qd)
+    C = ca.jacobian(dT_dqd, q) @ qd - ca.gradient(T, q)
+    k_g = -ca.gradient(V, q)
+    return M, C, k_g
+
+
+class Dynamics:
+    """Equations of motion of one parameter set, built once and reused for every gear/slope."""
+
+    def __init__(self, p: Params):
+        self.params = p
+        c = p.chair
+        gamma, gamma_dot, x, x_dot = (ca.SX.sym(n) for n in ("gamma", "gamma_dot", "x", "x_dot"))
+        gear, phi, tau = ca.SX.sym("gear"), ca.SX.sym("phi"), ca.SX.sym("tau")
+        rolling = -c.rolling_resistance  # force on the chair, opposing forward travel
+
+        # ---- recovery: q2 = [gamma, x]  (Eq. 5)
+        q2, qd2 = ca.vertcat(gamma, x), ca.vertcat(gamma_dot, x_dot)
+        e2 = _energies(p, gamma, gamma_dot, x, x_dot, phi)
+        M2, C2, kg2 = lagrange(e2.T, e2.V, q2, qd2)
+        kF2 = ca.jacobian(e2.x_chair, q2).T * rolling
+        Q2 = ca.vertcat(tau, 0) + kg2 + kF2
+        acc2 = ca.solve(M2, Q2 - C2)
+        args2, names2 = [q2, qd2, phi], ["q", "qd", "phi"]
+        self.recovery_terms = ca.Function("recovery_terms", args2, [M2, C2, kg2, kF2], names2,
+                                          ["M", "C", "k_g", "k_F"])
+        self.recovery_accel = ca.Function("recovery_accel", [q2, qd2, tau, phi], [acc2],
+                                          ["q", "qd", "tau", "phi"], ["qdd"])
+        self.recovery_energy = ca.Function("recovery_energy", args2, [e2.T, e2.V], names2, ["T", "V"])
+
+        # ---- propulsion: q1 = [gamma], x = i_r R_w gamma (+ const)  (Eq. 4)
+        ratio = gear * c.wheel_radius
+        e1 = _energies(p, gamma, gamma_dot, ratio * gamma, ratio * gamma_dot, phi)
+        M1, C1, kg1 = lagrange(e1.T, e1.V, gamma, gamma_dot)
+        kF1 = ca.jacobian(e1.x_chair, gamma).T * rolling
+        acc1 = (tau + kg1 + kF1 - C1) / M1
+        args1, names1 = [gamma, gamma_dot, gear, phi], ["gamma", "gamma_dot", "gear", "phi"]
+        self.propulsion_terms = ca.Function("propulsion_terms", args1, [M1, C1, kg1, kF1], names1,
+                                            ["M", "C", "k_g", "k_F"])
+        self.propulsion_accel = ca.Function("propulsion_accel", [gamma, gamma_dot, tau, gear, phi],
+                                            [acc1], ["gamma", "gamma_dot", "tau", "gear", "phi"],
+                                            ["gamma_ddot"])
+        self.propulsion_energy = ca.Function("propulsion_energy", args1, [e1.T, e1.V], names1,
+                                             ["T", "V"])
+
+    def gravity_torque(self, gamma, phi: float = 0.0):
+        """Generalized gravity torque on the lever in propulsion, k_g1 [N m] (paper Fig. 7).
+
+        Only the arms and lever count (phi = 0); on a slope the chair's weight adds its part
+        through the gear. Depends on the gear only through that slope term.
+        """
+        return self.propulsion_terms(gamma, 0.0, self.params.transmission.gear, phi)[2]
+
+
+@lru_cache(maxsize=64)
+def dynamics(p: Params) -> Dynamics:
+    """Cached Dynamics of a parameter set."""
+    return Dynamics(p)

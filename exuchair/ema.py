@@ -1,0 +1,149 @@
+"""Equivalent Muscle Actuator (EMA) torque surfaces and activation dynamics (Eqs. 8-13).
+
+A surface holds the maximal agonist torque tau_ago >= 0 and antagonist torque tau_ant <= 0 on
+the lever [N m] over a grid of lever angle gamma [rad] and lever speed gamma_dot [rad/s]
+(SPEC file format). It is evaluated through a cubic B-spline CasADi interpolant, smooth for the
+optimizer; the numpy interface calls the same interpolant, so both give the same numbers.
+Outside the grid the inputs are clamped to its edges: the surface says nothing there, and the
+OCP keeps the lever inside the grid by bounds.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+from functools import cached_property
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+
+from exuchair.fileio import FileFormatError, load_npz, save_npz
+
+EMA_KEYS = ("gamma", "gamma_dot", "tau_ago", "tau_ant")
+
+
+class EMAError(FileFormatError):
+    """A surface whose arrays do not follow the SPEC format."""
+
+
+@dataclass(frozen=True, eq=False)
+class EMASurface:
+    """Maximal EMA torques [N m] on a (gamma [rad], gamma_dot [rad/s]) grid."""
+
+    gamma: np.ndarray
+    gamma_dot: np.ndarray
+    tau_ago: np.ndarray
+    tau_ant: np.ndarray
+    config: str = ""
+    source: str = ""
+
+    def __post_init__(self) -> None:
+        for key in EMA_KEYS:
+            object.__setattr__(self, key, np.array(getattr(self, key), dtype=float))
+        _validate(self)
+
+    # ---- files
+    @staticmethod
+    def from_arrays(data: dict[str, np.ndarray], prefix: str = "", what: str = "EMA surface") -> EMASurface:
+        """Surface from a dict of arrays with SPEC keys (optionally prefixed, e.g. ``ema_``)."""
+        missing = [prefix + k for k in EMA_KEYS if prefix + k not in data]
+        if missing:
+            raise EMAError(f"{what}: missing key(s) {', '.join(missing)}")
+        meta = {}
+        for k in ("config", "source"):
+            v = data.get(prefix + k)
+            meta[k] = str(v[()]) if v is not None and np.ndim(v) == 0 else ""
+        try:
+            return EMASurface(*(data[prefix + k] for k in EMA_KEYS), **meta)
+        except EMAError as exc:
+            raise EMAError(f"{what}: {exc}") from None
+        except (TypeError, ValueError) as exc:
+            raise EMAError(f"{what}: {exc}") from None
+
+    @staticmethod
+    def load(path: str | Path) -> EMASurface:
+        """Read a SPEC-format ``.npz`` (never unpickles)."""
+        return EMASurface.from_arrays(load_npz(path, "EMA file"), what=f"EMA file {path}")
+
+    def to_arrays(self, prefix: str = "") -> dict[str, np.ndarray]:
+        """SPEC arrays, keys optionally prefixed."""
+        out = {prefix + k: getattr(self, k) for k in EMA_KEYS}
+        out[prefix + "config"] = np.array(self.config)
+        out[prefix + "source"] = np.array(self.source)
+        return out
+
+    def save(self, path: str | Path) -> None:
+        """Write as SPEC-format ``.npz``, atomically."""
+        save_npz(path, self.to_arrays())
+
+    def isometric(self) -> EMASurface:
+        """The same surface without force-velocity dependence: tau(gamma, gd) := tau(gamma, 0)."""
+        ago, ant = self.evaluate(self.gamma, np.zeros_like(self.gamma))
+        m = self.gamma_dot.size
+        return replace(self, tau_ago=np.repeat(ago[:, None], m, axis=1),
+                       tau_ant=np.repeat(ant[:, None], m, axis=1),
+                       source=f"isometric variant of: {self.source}")
+
+    # ---- evaluation
+    @cached_property
+    def casadi(self) -> ca.Function:
+        """CasADi function (gamma, gamma_dot) -> (tau_ago_max, tau_ant_max), built once."""
+        grid = [self.gamma.tolist(), self.gamma_dot.tolist()]
+        # CasADi wants the values with the first grid index running fastest.
+        ago = ca.interpolant("tau_ago_max", "bspline", grid, self.tau_ago.ravel(order="F").tolist())
+        ant = ca.interpolant("tau_ant_max", "bspline", grid, self.tau_ant.ravel(order="F").tolist())
+        g, gd = ca.MX.sym("gamma"), ca.MX.sym("gamma_dot")
+        x = ca.vertcat(ca.fmin(ca.fmax(g, self.gamma[0]), self.gamma[-1]),
+                       ca.fmin(ca.fmax(gd, self.gamma_dot[0]), self.gamma_dot[-1]))
+        return ca.Function("ema_tau_max", [g, gd], [ago(x), ant(x)],
+                           ["gamma", "gamma_dot"], ["tau_ago_max", "tau_ant_max"])
+
+    def evaluate(self, gamma, gamma_dot) -> tuple[np.ndarray, np.ndarray]:
+        """Maximal agonist and antagonist torques [N m] at arbitrary points (numpy)."""
+        g, gd = np.broadcast_arrays(np.asarray(gamma, float), np.asarray(gamma_dot, float))
+        shape = g.shape
+        ago, ant = self.casadi(ca.DM(g.ravel()).T, ca.DM(gd.ravel()).T)
+        return np.asarray(ago).reshape(shape), np.asarray(ant).reshape(shape)
+
+    def torque(self, a_ago, a_ant, gamma, gamma_dot):
+        """Net EMA torque on the lever [N m], Eqs. 10-11 (numpy or CasADi inputs)."""
+        if any(isinstance(v, (ca.SX, ca.MX)) for v in (a_ago, a_ant, gamma, gamma_dot)):
+            ago, ant = self.casadi(gamma, gamma_dot)
+        else:
+            ago, ant = self.evaluate(gamma, gamma_dot)
+        return a_ago * ago + a_ant * ant  # Eq. 10 + Eq. 11
+
+    @property
+    def gamma_dot_range(self) -> tuple[float, float]:
+        """Lever-speed domain [rad/s] of the surface."""
+        return float(self.gamma_dot[0]), float(self.gamma_dot[-1])
+
+    @property
+    def gamma_range(self) -> tuple[float, float]:
+        """Lever-angle domain [rad] of the surface."""
+        return float(self.gamma[0]), float(self.gamma[-1])
+
+
+def _validate(s: EMASurface) -> None:
+    for key in ("gamma", "gamma_dot"):
+        v = getattr(s, key)
+        if v.ndim != 1 or v.size < 4:
+            raise EMAError(f"{key} must be a 1-D grid of at least 4 points, got shape {v.shape}")
+        if not np.all(np.isfinite(v)):
+            raise EMAError(f"{key} contains NaN or inf")
+        if not np.all(np.diff(v) > 0):
+            raise EMAError(f"{key} must be strictly ascending")
+    shape = (s.gamma.size, s.gamma_dot.size)
+    for key, sign in (("tau_ago", 1.0), ("tau_ant", -1.0)):
+        v = getattr(s, key)
+        if v.shape != shape:
+            raise EMAError(f"{key} must have shape {shape} (gamma x gamma_dot), got {v.shape}")
+        if not np.all(np.isfinite(v)):
+            raise EMAError(f"{key} contains NaN or inf")
+        if np.any(sign * v < 0):
+            raise EMAError(f"{key} must be {'>= 0' if sign > 0 else '<= 0'} everywhere")
+
+
+def activation_rate(u, a, t_act: float, t_deact: float):
+    """da/dt [1/s] of Eqs. 12-13 for excitation u and activation a (numpy or CasADi)."""
+    return (u - a) * (u / t_act + (1.0 - u) / t_deact)

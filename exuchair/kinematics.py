@@ -1,0 +1,196 @@
+"""Four-bar kinematics of the closed chain shoulder - elbow - hand - lever pivot.
+
+Frame: chair-fixed, x forward, y up, origin at the shoulder. The lever angle gamma is measured
+from the upward vertical, clockwise positive (tilting forward): hand = pivot + L (sin g, cos g).
+The shoulder angle alpha is the flexion of the upper arm from the downward vertical (trunk
+axis), the elbow angle beta the flexion of the forearm relative to the upper arm, both
+positive counter-clockwise; the elbow always flexes (beta >= 0), which picks the human
+assembly of the two possible ones.
+
+The chain is written once as CasADi expressions; the numpy interface evaluates the same
+CasADi functions, so the optimizer and the simulator see the same numbers.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+
+import casadi as ca
+import numpy as np
+
+from exuchair.params import Params
+
+
+class KinematicsError(ValueError):
+    """The four-bar chain cannot close, or closes nowhere within the joint limits."""
+
+
+@dataclass(frozen=True)
+class Geometry:
+    """The four-bar's link data [m]: shoulder at the origin, pivot position, lever arm L,
+    upper-arm and forearm (to grip) lengths, and the CoM distances from each link's
+    proximal joint (shoulder, elbow, pivot)."""
+
+    pivot: tuple[float, float]
+    hand: float
+    upper_arm: float
+    forearm: float
+    upper_arm_com: float
+    forearm_com: float
+    lever_com: float
+
+    @staticmethod
+    def of(p: Params) -> Geometry:
+        """Geometry of parameter set ``p``."""
+        c, lv, u = p.chair, p.lever, p.user
+        pivot = (c.axle_x + lv.pivot_x, c.axle_y + lv.pivot_y)
+        return Geometry(pivot, lv.hand, u.upper_arm.length, u.forearm.length,
+                        u.upper_arm.com, u.forearm.com, lv.com)
+
+
+def chain_angles(g: Geometry, gamma):
+    """alpha, beta [rad] closing the chain at lever angle gamma (CasADi or float input)."""
+    px, py = g.pivot
+    hx = px + g.hand * ca.sin(gamma)
+    hy = py + g.hand * ca.cos(gamma)
+    lu, lf = g.upper_arm, g.forearm
+    cos_beta = (hx**2 + hy**2 - lu**2 - lf**2) / (2.0 * lu * lf)  # law of cosines
+    beta = ca.acos(cos_beta)
+    delta = ca.atan2(lf * ca.sin(beta), lu + lf * ca.cos(beta))  # arm to shoulder-hand line
+    alpha = ca.atan2(hx, -hy) - delta
+    return alpha, beta, cos_beta
+
+
+def chain_points(g: Geometry, gamma, alpha, beta) -> dict[str, tuple]:
+    """Joint and CoM positions [m] in the chair frame from lever, shoulder and elbow angles.
+
+    ``hand`` is reached through the arm, ``hand_lever`` along the lever; they coincide
+    wherever alpha, beta close the chain.
+    """
+    px, py = g.pivot
+    arm = (ca.sin(alpha), -ca.cos(alpha))  # unit vectors of upper arm, forearm, lever
+    fore = (ca.sin(alpha + beta), -ca.cos(alpha + beta))
+    lev = (ca.sin(gamma), ca.cos(gamma))
+    elbow = (g.upper_arm * arm[0], g.upper_arm * arm[1])
+    return {
+        "shoulder": (0.0, 0.0),
+        "elbow": elbow,
+        "hand": (elbow[0] + g.forearm * fore[0], elbow[1] + g.forearm * fore[1]),
+        "hand_lever": (px + g.hand * lev[0], py + g.hand * lev[1]),
+        "pivot": (px, py),
+        "com_upper_arm": (g.upper_arm_com * arm[0], g.upper_arm_com * arm[1]),
+        "com_forearm": (elbow[0] + g.forearm_com * fore[0], elbow[1] + g.forearm_com * fore[1]),
+        "com_lever": (px + g.lever_com * lev[0], py + g.lever_com * lev[1]),
+    }
+
+
+class FourBar:
+    """Kinematics of one parameter set, built once: angles, derivatives, points, limits."""
+
+    def __init__(self, p: Params):
+        self.params = p
+        self.geometry = g = Geometry.of(p)
+        gamma = ca.SX.sym("gamma")
+        alpha, beta, cos_beta = chain_angles(g, gamma)
+        da, db = ca.jacobian(alpha, gamma), ca.jacobian(beta, gamma)
+        dda, ddb = ca.jacobian(da, gamma), ca.jacobian(db, gamma)
+        self.f_angles = ca.Function("fourbar_angles", [gamma], [alpha, beta, da, db, dda, ddb],
+                                    ["gamma"], ["alpha", "beta", "dalpha", "dbeta", "ddalpha", "ddbeta"])
+        self.f_cos_beta = ca.Function("fourbar_cos_beta", [gamma], [cos_beta])
+        pts = chain_points(g, gamma, alpha, beta)
+        names = sorted(pts)
+        self._point_names = names
+        self.f_points = ca.Function("fourbar_points", [gamma], [ca.vertcat(*pts[k]) for k in names])
+
+    # ---- symbolic interface (for dynamics and the OCP)
+    def symbolic(self, gamma):
+        """(alpha, beta, dalpha/dgamma, dbeta/dgamma) as CasADi expressions of ``gamma``."""
+        out = self.f_angles(gamma)
+        return out[0], out[1], out[2], out[3]
+
+    # ---- numpy interface
+    def angles(self, gamma) -> dict[str, np.ndarray]:
+        """alpha, beta [rad] and their first and second derivatives w.r.t. gamma."""
+        gamma = np.atleast_1d(np.asarray(gamma, dtype=float))
+        self.check_closes(gamma)
+        out = self.f_angles(ca.DM(gamma).T)
+        keys = self.f_angles.name_out()
+        return {k: np.asarray(v).ravel() for k, v in zip(keys, out)}
+
+    def points(self, gamma) -> dict[str, np.ndarray]:
+        """Joint positions [m], each of shape (n, 2), chair frame."""
+        gamma = np.atleast_1d(np.asarray(gamma, dtype=float))
+        self.check_closes(gamma)
+        out = self.f_points(ca.DM(gamma).T)
+        return {k: np.asarray(v).T for k, v in zip(self._point_names, out)}
+
+    def closes(self, gamma) -> np.ndarray:
+        """True where the shoulder-hand distance is reachable by the arm."""
+        c = np.asarray(self.f_cos_beta(ca.DM(np.atleast_1d(gamma).astype(float)).T)).ravel()
+        return np.abs(c) <= 1.0
+
+    def check_closes(self, gamma) -> None:
+        """Raise KinematicsError if the chain cannot close at some gamma."""
+        gamma = np.atleast_1d(gamma)
+        bad = ~self.closes(gamma)
+        if bad.any():
+            raise KinematicsError(
+                f"four-bar cannot close at gamma = {np.degrees(gamma[bad][0]):.2f} deg "
+                f"(hand out of the arm's reach for L = {self.geometry.hand} m)")
+
+    def within_limits(self, gamma) -> np.ndarray:
+        """True where the chain closes and shoulder and elbow respect Eq. 23."""
+        gamma = np.atleast_1d(np.asarray(gamma, dtype=float))
+        ok = self.closes(gamma)
+        if not ok.any():
+            return ok
+        out = self.f_angles(ca.DM(np.where(ok, gamma, gamma[ok][0])).T)
+        alpha, beta = np.asarray(out[0]).ravel(), np.asarray(out[1]).ravel()
+        (a0, a1), (b0, b1) = self.params.bounds.alpha_range, self.params.bounds.beta_range
+        return ok & (alpha >= a0) & (alpha <= a1) & (beta >= b0) & (beta <= b1)
+
+    def feasible_interval(self, samples: int = 2001) -> tuple[float, float]:
+        """The widest contiguous gamma interval [rad] in which the chain closes within the
+        joint limits (Eq. 23); endpoints refined by bisection to 1e-12 rad."""
+        return _feasible_interval(self, samples)
+
+
+def _refine(fb: FourBar, inside: float, outside: float) -> float:
+    for _ in range(60):
+        mid = 0.5 * (inside + outside)
+        if fb.within_limits(mid)[0]:
+            inside = mid
+        else:
+            outside = mid
+        if abs(outside - inside) < 1e-12:
+            break
+    return inside
+
+
+def _feasible_interval(fb: FourBar, samples: int) -> tuple[float, float]:
+    grid = np.linspace(-np.pi, np.pi, samples)
+    ok = fb.within_limits(grid)
+    if not ok.any():
+        raise KinematicsError(
+            f"four-bar closes nowhere within the joint limits (pivot {fb.geometry.pivot} m, "
+            f"L = {fb.geometry.hand} m)")
+    # widest run of True
+    best, start, runs = None, None, []
+    for i, flag in enumerate(np.append(ok, False)):
+        if flag and start is None:
+            start = i
+        elif not flag and start is not None:
+            runs.append((start, i - 1))
+            start = None
+    best = max(runs, key=lambda r: r[1] - r[0])
+    lo_i, hi_i = best
+    lo = grid[lo_i] if lo_i == 0 else _refine(fb, grid[lo_i], grid[lo_i - 1])
+    hi = grid[hi_i] if hi_i == samples - 1 else _refine(fb, grid[hi_i], grid[hi_i + 1])
+    return float(lo), float(hi)
+
+
+@lru_cache(maxsize=64)
+def fourbar(p: Params) -> FourBar:
+    """Cached FourBar of a parameter set (Params is frozen, hence hashable)."""
+    return FourBar(p)

@@ -1,0 +1,329 @@
+"""Model parameters: frozen dataclasses, the paper's seven configurations, TOML/JSON I/O.
+
+Every value is SI (m, kg, kg m^2, s, N, rad) except where a field name ends in ``_deg``.
+Segment data for the 1.70 m / 70 kg user follow Winter (2009), *Biomechanics and Motor
+Control of Human Movement*, 4th ed., Table 4.1 (mass fraction, CoM location and radius of
+gyration per segment length; segment length per body height). Bilateral symmetry: masses and
+inertias of arm, forearm, lever and wheels are those of both sides together.
+
+This module imports neither CasADi nor OpenSim, so every process (including the OpenSim
+worker) can read a parameter set.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import tomllib
+from dataclasses import asdict, dataclass, field, fields, is_dataclass, replace
+from pathlib import Path
+from typing import Any
+
+from exuchair.fileio import atomic_write_text
+
+# Winter (2009) Table 4.1: (length / height, mass / body mass, CoM from proximal / length,
+# radius of gyration about CoM / length).
+WINTER_UPPER_ARM = (0.186, 0.028, 0.436, 0.322)
+WINTER_FOREARM_HAND = (0.146, 0.022, 0.682, 0.468)  # elbow to ulnar styloid; CoM of forearm+hand
+WINTER_HAND_LENGTH = 0.108  # wrist axis to knuckle II, / height
+WINTER_HAND_COM = 0.506  # hand CoM from the wrist, / hand length (taken as the grip centre)
+
+
+class ParameterError(ValueError):
+    """A parameter file or value that cannot describe a physical model."""
+
+
+@dataclass(frozen=True)
+class Segment:
+    """A rigid link: mass [kg], length [m] joint to joint, com [m] from the proximal joint
+    along the link, inertia [kg m^2] about the CoM (both sides together)."""
+
+    mass: float
+    length: float
+    com: float
+    inertia: float
+
+
+@dataclass(frozen=True)
+class User:
+    """The user: stature [m], body mass [kg], upper arm (shoulder to elbow) and forearm
+    (elbow to the grip centre on the lever, hand included); the rest of the body rides with
+    the chair."""
+
+    height: float = 1.70
+    mass: float = 70.0
+    upper_arm: Segment = field(default_factory=lambda: winter_upper_arm(1.70, 70.0))
+    forearm: Segment = field(default_factory=lambda: winter_forearm(1.70, 70.0))
+
+    @property
+    def trunk_mass(self) -> float:
+        """Mass [kg] of the body without both arms; it moves with the chair."""
+        return self.mass - self.upper_arm.mass - self.forearm.mass
+
+
+@dataclass(frozen=True)
+class Wheelchair:
+    """Chair geometry and mass. ``mass`` is the whole wheelchair including the rear wheels
+    (SPEC: 12 kg); ``wheel_mass``/``wheel_inertia`` are both rear wheels together and are part
+    of ``mass``. ``axle_x``/``axle_y`` locate the rear axle relative to the shoulder [m];
+    ``rolling_resistance`` is the total force [N] (10 N per wheel)."""
+
+    mass: float = 12.0
+    wheel_radius: float = 0.30
+    handrim_radius: float = 0.28
+    wheel_mass: float = 6.0
+    wheel_inertia: float = 0.28
+    axle_x: float = 0.05
+    axle_y: float = -0.73
+    rolling_resistance: float = 20.0
+
+    @property
+    def frame_mass(self) -> float:
+        """Mass [kg] of the chair without its rear wheels."""
+        return self.mass - self.wheel_mass
+
+
+@dataclass(frozen=True)
+class Lever:
+    """Propulsion lever. ``pivot_x`` is L_ax, the pivot forward of the rear axle [m];
+    ``pivot_y`` its height above the axle [m]; ``hand`` is L, the grip distance from the pivot
+    [m]; ``com`` the lever CoM from the pivot [m]; ``inertia`` [kg m^2] is taken about the
+    pivot (paper Table 1: 0.14 kg m^2 matches a uniform 0.72 m rod about its end)."""
+
+    mass: float = 0.8
+    inertia: float = 0.14
+    com: float = 0.36
+    pivot_x: float = 0.0
+    pivot_y: float = 0.0
+    hand: float = 0.5
+
+
+@dataclass(frozen=True)
+class Transmission:
+    """Gear ratio i_r = omega_wheel / gamma_dot (Eq. 1) [-]."""
+
+    gear: float = 1.0
+
+
+@dataclass(frozen=True)
+class Activation:
+    """Activation and deactivation time constants [s] of Eqs. 12-13."""
+
+    t_act: float = 0.010
+    t_deact: float = 0.040
+
+
+@dataclass(frozen=True)
+class Bounds:
+    """Joint limits (Eq. 23) [deg], phase-duration bounds [s], collocation points per phase."""
+
+    elbow_min_deg: float = 12.0
+    elbow_max_deg: float = 138.0
+    shoulder_min_deg: float = -28.0
+    shoulder_max_deg: float = 80.0
+    phase_min: float = 0.1
+    phase_max: float = 3.0
+    nodes: int = 51
+
+    @property
+    def alpha_range(self) -> tuple[float, float]:
+        """Shoulder flexion limits [rad]."""
+        return math.radians(self.shoulder_min_deg), math.radians(self.shoulder_max_deg)
+
+    @property
+    def beta_range(self) -> tuple[float, float]:
+        """Elbow flexion limits [rad]."""
+        return math.radians(self.elbow_min_deg), math.radians(self.elbow_max_deg)
+
+
+@dataclass(frozen=True)
+class Params:
+    """The complete parameter set of one model (user + chair + lever + transmission)."""
+
+    user: User = field(default_factory=User)
+    chair: Wheelchair = field(default_factory=Wheelchair)
+    lever: Lever = field(default_factory=Lever)
+    transmission: Transmission = field(default_factory=Transmission)
+    activation: Activation = field(default_factory=Activation)
+    bounds: Bounds = field(default_factory=Bounds)
+    gravity: float = 9.81
+
+    def __post_init__(self) -> None:
+        validate(self)
+
+    def with_gear(self, gear: float) -> Params:
+        """Copy with another gear ratio."""
+        return replace(self, transmission=Transmission(gear=gear))
+
+
+def winter_upper_arm(height: float, mass: float) -> Segment:
+    """Upper arm of both sides from Winter (2009) Table 4.1."""
+    lf, mf, cf, rf = WINTER_UPPER_ARM
+    length = lf * height
+    m = 2.0 * mf * mass
+    return Segment(mass=m, length=length, com=cf * length, inertia=m * (rf * length) ** 2)
+
+
+def winter_forearm(height: float, mass: float) -> Segment:
+    """Forearm + hand of both sides, elbow to grip centre, from Winter (2009) Table 4.1."""
+    lf, mf, cf, rf = WINTER_FOREARM_HAND
+    forearm = lf * height
+    m = 2.0 * mf * mass
+    length = forearm + WINTER_HAND_COM * WINTER_HAND_LENGTH * height
+    return Segment(mass=m, length=length, com=cf * forearm, inertia=m * (rf * forearm) ** 2)
+
+
+def scaled_user(height: float, mass: float) -> User:
+    """A user of another stature and mass with Winter's proportions."""
+    return User(height, mass, winter_upper_arm(height, mass), winter_forearm(height, mass))
+
+
+# Paper Fig. 2: (L_ax [m], L [m], lever without mass?)
+CONFIGURATIONS: dict[str, tuple[float, float | None, bool]] = {
+    "A0": (0.0, None, True),  # L = R_hr, massless lever: handrim-like reference
+    "B1": (0.0, 0.4, False),
+    "B2": (0.0, 0.5, False),
+    "B3": (0.0, 0.6, False),
+    "C1": (0.3, 0.4, False),
+    "C2": (0.3, 0.5, False),
+    "C3": (0.3, 0.6, False),
+}
+
+
+def configuration(name: str, base: Params | None = None) -> Params:
+    """Parameter set of a named configuration (A0, B1..B3, C1..C3) on top of ``base``."""
+    if name not in CONFIGURATIONS:
+        raise ParameterError(f"unknown configuration {name!r}; choose one of {', '.join(CONFIGURATIONS)}")
+    base = base or Params()
+    pivot_x, hand, massless = CONFIGURATIONS[name]
+    lever = replace(base.lever, pivot_x=pivot_x, hand=base.chair.handrim_radius if hand is None else hand)
+    if massless:
+        lever = replace(lever, mass=0.0, inertia=0.0)
+    return replace(base, lever=lever)
+
+
+# ---------------------------------------------------------------- validation
+
+_MAY_BE_NEGATIVE = {"axle_x", "axle_y", "pivot_x", "pivot_y", "shoulder_min_deg", "com"}
+_MAY_BE_ZERO = {"mass", "inertia", "com", "rolling_resistance", "wheel_mass", "wheel_inertia",
+                "gravity", "pivot_x", "pivot_y", "t_act", "t_deact"}
+
+
+def _check_value(key: str, value: Any) -> None:
+    name = key.rsplit(".", 1)[-1]
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ParameterError(f"parameter {key}: expected a number, got {value!r}")
+    if not math.isfinite(value):
+        raise ParameterError(f"parameter {key}: must be finite, got {value!r}")
+    if name in _MAY_BE_NEGATIVE:
+        return
+    if value < 0 or (value == 0 and name not in _MAY_BE_ZERO):
+        raise ParameterError(f"parameter {key}: must be {'>= 0' if name in _MAY_BE_ZERO else '> 0'}, got {value!r}")
+
+
+def _walk(obj: Any, prefix: str = ""):
+    for f in fields(obj):
+        value = getattr(obj, f.name)
+        key = f"{prefix}{f.name}"
+        if is_dataclass(value):
+            yield from _walk(value, key + ".")
+        else:
+            yield key, value
+
+
+def validate(p: Params) -> None:
+    """Raise ParameterError naming the first non-physical value of ``p``."""
+    for key, value in _walk(p):
+        _check_value(key, value)
+    b, u, c = p.bounds, p.user, p.chair
+    if b.elbow_min_deg >= b.elbow_max_deg or b.elbow_max_deg > 180.0:
+        raise ParameterError("parameter bounds.elbow_*_deg: need 0 <= min < max <= 180")
+    if b.shoulder_min_deg >= b.shoulder_max_deg:
+        raise ParameterError("parameter bounds.shoulder_*_deg: need min < max")
+    if b.phase_min >= b.phase_max:
+        raise ParameterError("parameter bounds.phase_*: need phase_min < phase_max")
+    if b.nodes < 3 or int(b.nodes) != b.nodes:
+        raise ParameterError(f"parameter bounds.nodes: need an integer >= 3, got {b.nodes!r}")
+    if c.wheel_mass > c.mass:
+        raise ParameterError("parameter chair.wheel_mass: exceeds chair.mass (which includes the wheels)")
+    if u.trunk_mass <= 0:
+        raise ParameterError("parameter user.mass: arms weigh more than the whole body")
+    lv = p.lever
+    if lv.inertia < lv.mass * lv.com**2 - 1e-12:
+        raise ParameterError("parameter lever.inertia: below mass * com^2, but it is taken about the pivot")
+    for seg in ("upper_arm", "forearm"):
+        s = getattr(u, seg)
+        if s.com > s.length:
+            raise ParameterError(f"parameter user.{seg}.com: lies beyond the segment length")
+
+
+# ---------------------------------------------------------------- file I/O
+
+
+def to_dict(p: Params) -> dict[str, Any]:
+    """Nested plain dict of every value of ``p``."""
+    return asdict(p)
+
+
+def to_json(p: Params) -> str:
+    """JSON text of every value of ``p``."""
+    return json.dumps(to_dict(p), sort_keys=True)
+
+
+def from_dict(data: dict[str, Any], base: Params | None = None) -> Params:
+    """Parameter set from a (possibly partial) nested dict; missing values come from ``base``.
+
+    Unknown keys and non-physical values raise ParameterError naming the key.
+    """
+    return _merge(base or Params(), data, "")
+
+
+def _merge(obj: Any, data: Any, prefix: str) -> Any:
+    if not isinstance(data, dict):
+        raise ParameterError(f"parameter {prefix.rstrip('.') or '<root>'}: expected a table, got {data!r}")
+    known = {f.name: f for f in fields(obj)}
+    changes: dict[str, Any] = {}
+    for key, value in data.items():
+        if key not in known:
+            raise ParameterError(f"unknown parameter {prefix}{key}; known here: {', '.join(known)}")
+        current = getattr(obj, key)
+        if is_dataclass(current):
+            changes[key] = _merge(current, value, f"{prefix}{key}.")
+        else:
+            _check_value(prefix + key, value)
+            changes[key] = int(value) if isinstance(current, int) and float(value).is_integer() else float(value)
+    try:
+        return replace(obj, **changes)
+    except ParameterError:
+        raise
+    except (TypeError, ValueError) as exc:  # pragma: no cover - defensive
+        raise ParameterError(f"parameters under {prefix or '<root>'}: {exc}") from exc
+
+
+def load_params(path: str | Path, base: Params | None = None) -> Params:
+    """Read a TOML (``.toml``) or JSON (``.json``) parameter file over ``base``."""
+    path = Path(path)
+    try:
+        text = path.read_bytes()
+    except OSError as exc:
+        raise ParameterError(f"cannot read parameter file {path}: {exc.strerror}") from exc
+    try:
+        data = json.loads(text) if path.suffix.lower() == ".json" else tomllib.loads(text.decode())
+    except (ValueError, UnicodeDecodeError) as exc:
+        raise ParameterError(f"malformed parameter file {path}: {exc}") from exc
+    return from_dict(data, base)
+
+
+def _toml_lines(data: dict[str, Any], prefix: str = "") -> list[str]:
+    lines = [f"{k} = {json.dumps(v)}" for k, v in data.items() if not isinstance(v, dict)]
+    for k, v in data.items():
+        if isinstance(v, dict):
+            lines += ["", f"[{prefix}{k}]"] + _toml_lines(v, f"{prefix}{k}.")
+    return lines
+
+
+def save_params(p: Params, path: str | Path) -> None:
+    """Write every value of ``p`` as TOML or JSON (by suffix), atomically."""
+    path = Path(path)
+    text = to_json(p) if path.suffix.lower() == ".json" else "\n".join(_toml_lines(to_dict(p))) + "\n"
+    atomic_write_text(path, text)

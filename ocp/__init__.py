@@ -1,0 +1,1 @@
+"""Two-phase predictive-simulation OCP (CasADi + IPOPT), continuation and the design study."""

@@ -1,0 +1,1 @@
+"""Metrics and reports comparing the OCP with the Exudyn replay."""
