@@ -39,7 +39,11 @@ class EMASurface:
 
     def __post_init__(self) -> None:
         for key in EMA_KEYS:
-            object.__setattr__(self, key, np.array(getattr(self, key), dtype=float))
+            try:
+                value = np.array(getattr(self, key), dtype=float)
+            except (TypeError, ValueError) as exc:
+                raise EMAError(f"{key} must hold numbers ({exc})") from None
+            object.__setattr__(self, key, value)
         _validate(self)
 
     # ---- files
@@ -102,6 +106,8 @@ class EMASurface:
         """Maximal agonist and antagonist torques [N m] at arbitrary points (numpy)."""
         g, gd = np.broadcast_arrays(np.asarray(gamma, float), np.asarray(gamma_dot, float))
         shape = g.shape
+        if g.size == 0:  # CasADi would read an empty input as 0
+            return np.empty(shape), np.empty(shape)
         ago, ant = self.casadi(ca.DM(g.ravel()).T, ca.DM(gd.ravel()).T)
         return np.asarray(ago).reshape(shape), np.asarray(ant).reshape(shape)
 
@@ -144,6 +150,25 @@ def _validate(s: EMASurface) -> None:
             raise EMAError(f"{key} must be {'>= 0' if sign > 0 else '<= 0'} everywhere")
 
 
+def shipped_path(config: str) -> Path:
+    """Path of the OpenSim-derived surface shipped for a configuration (package data)."""
+    return Path(__file__).with_name("data") / f"ema_{config}.npz"
+
+
+def shipped_surface(config: str) -> EMASurface:
+    """The shipped surface of a configuration; EMAError if none is shipped."""
+    path = shipped_path(config)
+    if not path.is_file():
+        raise EMAError(f"no shipped EMA surface for configuration {config!r}; pass --ema FILE")
+    return EMASurface.load(path)
+
+
 def activation_rate(u, a, t_act: float, t_deact: float):
     """da/dt [1/s] of Eqs. 12-13 for excitation u and activation a (numpy or CasADi)."""
     return (u - a) * (u / t_act + (1.0 - u) / t_deact)
+
+
+if __name__ == "__main__":
+    from exuchair.ema_cli import main
+
+    raise SystemExit(main())

@@ -1,0 +1,89 @@
+"""Benchmark of the OCP: NLP build, cold solve, warm solve, full continuation chain (medians).
+
+    python benchmarks/ocp_benchmark.py [--config B2] [--gear 1.75] [--repeat 5] [--scheme ...]
+
+Cold: B2 (or --config), gear 1.0, 0.1 m/s from the generated guess, solver already built.
+Warm: every step of the level chain 0.1 -> 1.5 m/s at --gear, each from the previous solution.
+Chain: the whole level chain to 1.5 m/s plus the slope chain to 4 deg, build included.
+Not a test: timings depend on the machine and its load; the README quotes its output.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+
+from exuchair.ema import shipped_surface
+from exuchair.params import configuration
+from ocp.collocation import SCHEMES
+from ocp.continuation import chain, level_steps, run_chain, slope_steps
+from ocp.problem import LeverOCP
+
+
+def _median(xs: list[float]) -> float:
+    return statistics.median(xs)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--config", default="B2")
+    ap.add_argument("--gear", type=float, default=1.75)
+    ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--nodes", type=int, default=51)
+    ap.add_argument("--scheme", choices=SCHEMES, default=SCHEMES[0])
+    args = ap.parse_args()
+    p, ema = configuration(args.config), shipped_surface(args.config)
+
+    builds, first_solver = [], []
+    for _ in range(args.repeat):
+        t0 = time.perf_counter()
+        ocp = LeverOCP(p, ema, args.nodes, args.scheme)
+        ocp.solver(False)
+        ocp.solver(True)
+        builds.append(time.perf_counter() - t0)
+        first_solver.append(ocp.build_time_s)
+
+    colds, cold_iters = [], []
+    for _ in range(args.repeat):
+        sol = ocp.solve(0.1, 0.0, 1.0)
+        colds.append(sol.solve_time_s)
+        cold_iters.append(sol.iterations)
+
+    warms, warm_iters = [], []
+    for _ in range(max(1, args.repeat // 2)):
+        steps = level_steps(1.5)
+        previous = None
+        for k, (_, sol) in enumerate(run_chain(ocp, steps, args.gear)):
+            if k > 0:
+                warms.append(sol.solve_time_s)
+                warm_iters.append(sol.iterations)
+            previous = sol
+    del previous
+
+    chains = []
+    for _ in range(max(1, args.repeat // 2)):
+        t0 = time.perf_counter()
+        full = LeverOCP(p, ema, args.nodes, args.scheme)
+        n = 0
+        *_, (_, at_half) = run_chain(full, chain(0.5, 0.0), args.gear)
+        for _ in run_chain(full, level_steps(1.5)[5:], args.gear, start=at_half):
+            n += 1
+        for _ in run_chain(full, slope_steps(0.5, 4.0), args.gear, start=at_half):
+            n += 1
+        chains.append(time.perf_counter() - t0)
+
+    print(f"OCP benchmark: {args.config}, scheme {args.scheme}, {args.nodes} points/phase, "
+          f"{ocp.layout.size} variables, {ocp._lbg.size} constraints")
+    print(f"build NLP + both IPOPT solvers   median {_median(builds):6.3f} s  (expressions only "
+          f"{_median(first_solver):.3f} s)")
+    print(f"cold solve (gear 1.0, 0.1 m/s)   median {_median(colds):6.3f} s  "
+          f"({_median(cold_iters):.0f} iterations)")
+    print(f"warm solve (gear {args.gear}, +0.1 m/s) median {_median(warms):6.3f} s  "
+          f"({_median(warm_iters):.0f} iterations, {len(warms)} solves)")
+    print(f"full chain (level to 1.5 m/s + slope to 4 deg, {5 + n} solves, build included) "
+          f"median {_median(chains):6.2f} s")
+
+
+if __name__ == "__main__":
+    main()

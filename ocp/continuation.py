@@ -1,0 +1,109 @@
+"""Continuation chains of the paper (Section 2.4) and conversion of solutions to result files.
+
+Level ground: 0.1 m/s, then up in 0.1 m/s steps, each solve warm-started from the previous one.
+Slope: from the level 0.5 m/s solution, 1 deg at 0.1 m/s, up to 0.5 m/s in 0.1 m/s steps, then
+1 deg steps to the target slope. A step that does not converge stops its chain and is reported
+with IPOPT's status; it never becomes a result.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
+
+import numpy as np
+
+from exuchair.result import Result
+from ocp.problem import LeverOCP, Solution
+
+SPEED_STEP = 0.1  # m/s
+SLOPE_STEP = 1.0  # deg
+SLOPE_CHAIN_SPEED = 0.5  # m/s, speed at which the slope is raised
+
+
+@dataclass(frozen=True)
+class Step:
+    """One solve of a chain: mean speed [m/s] and slope [deg]."""
+
+    speed: float
+    slope_deg: float
+
+
+class ContinuationError(RuntimeError):
+    """A continuation step that did not converge."""
+
+    def __init__(self, step: Step, solution: Solution):
+        self.step, self.solution = step, solution
+        super().__init__(f"no convergence at {step.speed:.2f} m/s, {step.slope_deg:g} deg: "
+                         f"IPOPT {solution.status} after {solution.iterations} iterations")
+
+
+def _ramp(start: float, stop: float, step: float) -> list[float]:
+    n = int(math.floor((stop - start) / step + 1e-9))
+    values = [round(start + k * step, 10) for k in range(n + 1)]
+    if stop - values[-1] > 1e-9:
+        values.append(stop)
+    return values
+
+
+def level_steps(speed: float) -> list[Step]:
+    """0.1, 0.2, ... up to ``speed`` [m/s] on level ground."""
+    return [Step(v, 0.0) for v in _ramp(SPEED_STEP, speed, SPEED_STEP)] if speed > SPEED_STEP \
+        else [Step(speed, 0.0)]
+
+
+def slope_steps(speed: float, slope_deg: float) -> list[Step]:
+    """The paper's slope chain after the level 0.5 m/s solve (``speed`` <= 0.5 m/s climbs first)."""
+    first = min(SLOPE_STEP, slope_deg)
+    top = min(speed, SLOPE_CHAIN_SPEED) if slope_deg > first else speed
+    steps = [Step(v, first) for v in _ramp(SPEED_STEP, top, SPEED_STEP)]
+    steps += [Step(top, s) for s in _ramp(first, slope_deg, SLOPE_STEP)[1:]]
+    if abs(top - speed) > 1e-9:  # a slope case faster than 0.5 m/s: raise speed on the slope
+        steps += [Step(v, slope_deg) for v in _ramp(top, speed, SPEED_STEP)[1:]]
+    return steps
+
+
+def chain(speed: float, slope_deg: float) -> list[Step]:
+    """All steps needed to reach (speed, slope) by the paper's continuation."""
+    if slope_deg == 0.0:
+        return level_steps(speed)
+    return level_steps(SLOPE_CHAIN_SPEED) + slope_steps(speed, slope_deg)
+
+
+def run_chain(ocp: LeverOCP, steps: list[Step], gear: float | str,
+              on_step: Callable[[Step, Solution], None] | None = None,
+              start: Solution | None = None) -> Iterator[tuple[Step, Solution]]:
+    """Solve ``steps`` in order, each warm-started from the previous converged solution.
+
+    Yields (step, solution) for converged steps; raises ContinuationError at the first failure.
+    """
+    previous = start
+    for step in steps:
+        sol = ocp.solve(step.speed, step.slope_deg, gear, previous)
+        if on_step is not None:
+            on_step(step, sol)
+        if not sol.success:
+            raise ContinuationError(step, sol)
+        previous = sol
+        yield step, sol
+
+
+def to_result(ocp: LeverOCP, sol: Solution, config: str) -> Result:
+    """The SPEC result of a solution: both phases on their nodes, x filled in for propulsion."""
+    n = ocp.nodes
+    r = sol.gear * ocp.ratio
+    X1, X2 = sol.X1, sol.X2
+    t = np.concatenate([np.linspace(0.0, sol.T1, n), np.linspace(sol.T1, sol.T1 + sol.T2, n)])
+    cat = np.concatenate
+    return Result(
+        t=t, phase=np.repeat([1, 2], n),
+        gamma=cat([X1[0], X2[0]]), gamma_dot=cat([X1[1], X2[1]]),
+        x=cat([r * (X1[0] - X1[0, 0]), X2[2]]), x_dot=cat([r * X1[1], X2[3]]),
+        a_ago=cat([X1[2], X2[4]]), a_ant=cat([X1[3], X2[5]]),
+        u_ago=cat([sol.U1[0], sol.U2[0]]), u_ant=cat([sol.U1[1], sol.U2[1]]),
+        t1=sol.T1, t2=sol.T1 + sol.T2, objective=sol.objective, speed=sol.speed,
+        slope_deg=sol.slope_deg, gear=sol.gear, config=config, status=sol.status,
+        iterations=sol.iterations, solve_time_s=sol.solve_time_s,
+        params=ocp.params.with_gear(sol.gear), ema=ocp.ema,
+        extra={"scheme": np.array(ocp.scheme), "nodes": np.array(n)})

@@ -1,0 +1,278 @@
+"""The two-phase predictive-simulation OCP of lever propulsion (paper Eqs. 14-24).
+
+Phase 1, propulsion (lever coupled to the wheel):  states [gamma, gamma_dot, a_ago, a_ant].
+Phase 2, recovery (lever free):  states [gamma, gamma_dot, x, x_dot, a_ago, a_ant].
+Controls [u_ago, u_ant] in both. Phase durations T1 = t1 and T2 = t2 - t1 are free.
+
+The NLP is built once per configuration (parameters + EMA surface + mesh); mean speed and slope
+are NLP parameters and the gear ratio a decision variable whose bounds either pin it
+(``gear=1.75``) or free it (``gear="free"``), so one build serves every case of a
+configuration and each solve can warm-start from the previous one.
+
+Choices beyond the paper (README, "OCP"):
+- x_dot(t2) = i_r R_w gamma_dot(0): the clutch engages without impact when the lever catches up
+  with the wheel, which makes the chair speed periodic too (the paper lists only Eqs. 21-22).
+- Eq. 16 is applied as i_r R_w gamma_dot <= x_dot (the printed form is dimensionally wrong).
+- x_dot >= 0 in recovery: rolling resistance is modelled as a constant force opposing forward
+  travel, valid only while the chair rolls forward.
+- |gamma_dot| stays inside the EMA surface's speed grid, and gamma inside the widest interval in
+  which the chain closes within the joint limits (Eq. 23), intersected with the surface's grid.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+
+from exuchair.dynamics import dynamics
+from exuchair.ema import EMASurface, activation_rate
+from exuchair.kinematics import fourbar
+from exuchair.params import Params
+from ocp.collocation import SCHEMES, defects, effort, midpoints
+from ocp.guess import initial_guess
+
+NX1, NX2, NU = 4, 6, 2
+GEAR_FREE_BOUNDS = (0.5, 3.0)
+
+
+@dataclass
+class Solution:
+    """Raw NLP solution of one solve, with everything needed to warm-start the next."""
+
+    X1: np.ndarray  # (4, N) propulsion states
+    U1: np.ndarray  # (2, N)
+    X2: np.ndarray  # (6, N) recovery states
+    U2: np.ndarray
+    T1: float
+    T2: float
+    gear: float
+    objective: float
+    speed: float
+    slope_deg: float
+    success: bool
+    status: str
+    iterations: int
+    solve_time_s: float
+    w: np.ndarray = field(repr=False)
+    lam_x: np.ndarray = field(repr=False)
+    lam_g: np.ndarray = field(repr=False)
+
+
+class Layout:
+    """Named blocks of one flat decision vector (SX symbols, bounds, guesses)."""
+
+    def __init__(self) -> None:
+        self.blocks: dict[str, tuple[int, tuple[int, int]]] = {}
+        self.symbols: list[ca.SX] = []
+        self.size = 0
+
+    def add(self, name: str, rows: int = 1, cols: int = 1) -> ca.SX:
+        sym = ca.SX.sym(name, rows, cols)
+        self.blocks[name] = (self.size, (rows, cols))
+        self.symbols.append(ca.vec(sym))
+        self.size += rows * cols
+        return sym
+
+    def vector(self) -> ca.SX:
+        return ca.vertcat(*self.symbols)
+
+    def get(self, w: np.ndarray, name: str) -> np.ndarray:
+        start, (rows, cols) = self.blocks[name]
+        return np.asarray(w[start:start + rows * cols]).reshape((rows, cols), order="F")
+
+    def put(self, w: np.ndarray, name: str, value) -> None:
+        start, (rows, cols) = self.blocks[name]
+        block = np.broadcast_to(np.asarray(value, float), (rows, cols))
+        w[start:start + rows * cols] = block.ravel(order="F")
+
+
+class LeverOCP:
+    """The two-phase OCP of one configuration, built once, solved many times."""
+
+    def __init__(self, params: Params, ema: EMASurface, nodes: int | None = None,
+                 scheme: str = "hermite-simpson", ipopt_options: dict | None = None):
+        if scheme not in SCHEMES:
+            raise ValueError(f"unknown collocation scheme {scheme!r}; choose one of {', '.join(SCHEMES)}")
+        t0 = time.perf_counter()
+        self.params, self.ema, self.scheme = params, ema, scheme
+        self.nodes = n = int(nodes or params.bounds.nodes)
+        if n < 3:
+            raise ValueError("need at least 3 collocation points per phase")
+        self.dyn = dynamics(params)
+        self.gamma_bounds = self._gamma_bounds()
+        self.gamma_dot_bounds = ema.gamma_dot_range
+        self.ratio = params.chair.wheel_radius  # x_dot = gear * R_w * gamma_dot (Eq. 1)
+        self._build(n)
+        self._solvers: dict[str, ca.Function] = {}
+        self._ipopt_options = ipopt_options or {}
+        self.build_time_s = time.perf_counter() - t0
+
+    # ------------------------------------------------------------------ construction
+    def _gamma_bounds(self) -> tuple[float, float]:
+        lo, hi = fourbar(self.params).feasible_interval()  # Eq. 23
+        glo, ghi = self.ema.gamma_range
+        lo, hi = max(lo, glo), min(hi, ghi)
+        if hi - lo < 1e-3:
+            raise ValueError("EMA surface grid does not cover the feasible lever range of this configuration")
+        return lo, hi
+
+    def _phase_functions(self) -> tuple[ca.Function, ca.Function]:
+        p, dyn, ema = self.params, self.dyn, self.ema
+        ta, td = p.activation.t_act, p.activation.t_deact
+        u = ca.SX.sym("u", NU)
+        gear, phi = ca.SX.sym("gear"), ca.SX.sym("phi")
+
+        x1 = ca.SX.sym("x1", NX1)
+        g, gd, aa, an = x1[0], x1[1], x1[2], x1[3]
+        tau = ema.torque(aa, an, g, gd)  # Eqs. 10-11
+        gdd = dyn.propulsion_accel(g, gd, tau, gear, phi)  # Eq. 4
+        rhs1 = ca.vertcat(gd, gdd, activation_rate(u[0], aa, ta, td), activation_rate(u[1], an, ta, td))
+        f1 = ca.Function("f_propulsion", [x1, u, gear, phi], [ca.cse(rhs1)])
+
+        x2 = ca.SX.sym("x2", NX2)
+        g, gd, x, xd, aa, an = (x2[i] for i in range(NX2))
+        tau = ema.torque(aa, an, g, gd)
+        qdd = dyn.recovery_accel(ca.vertcat(g, x), ca.vertcat(gd, xd), tau, phi)  # Eq. 5
+        rhs2 = ca.vertcat(gd, qdd[0], xd, qdd[1],
+                          activation_rate(u[0], aa, ta, td), activation_rate(u[1], an, ta, td))  # Eqs. 12-13
+        f2 = ca.Function("f_recovery", [x2, u, gear, phi], [ca.cse(rhs2)])
+        return f1, f2
+
+    def _build(self, n: int) -> None:
+        self.f1, self.f2 = self._phase_functions()
+        L = self.layout = Layout()
+        X1, U1 = L.add("X1", NX1, n), L.add("U1", NU, n)
+        X2, U2 = L.add("X2", NX2, n), L.add("U2", NU, n)
+        T1, T2, gear = L.add("T1"), L.add("T2"), L.add("gear")
+        hs = midpoints(self.scheme)
+        M1 = L.add("M1", NX1, n - 1) if hs else None
+        M2 = L.add("M2", NX2, n - 1) if hs else None
+        P = ca.SX.sym("P", 2)  # [mean speed v, slope phi]
+        v, phi = P[0], P[1]
+        r = gear * self.ratio
+
+        g, lbg, ubg = [], [], []
+
+        def eq(expr):
+            g.append(ca.vec(expr))
+            lbg.append(np.zeros(expr.numel()))
+            ubg.append(np.zeros(expr.numel()))
+
+        def le(expr):  # expr <= 0
+            g.append(ca.vec(expr))
+            lbg.append(np.full(expr.numel(), -np.inf))
+            ubg.append(np.zeros(expr.numel()))
+
+        eq(defects(self.f1, X1, U1, T1, [gear, phi], self.scheme, M1))  # Eq. 4, 12-13
+        eq(defects(self.f2, X2, U2, T2, [gear, phi], self.scheme, M2))  # Eq. 5, 12-13
+        le(r * X2[1, :] - X2[3, :])  # Eq. 16 (as i_r R_w gamma_dot <= x_dot)
+        eq(X2[2, 0] - (X1[0, -1] - X1[0, 0]) * r)  # Eq. 17
+        eq(X2[3, 0] - X1[1, -1] * r)  # Eq. 18
+        eq(X2[0:2, 0] - X1[0:2, -1])  # Eqs. 19-20
+        eq(X2[4:6, 0] - X1[2:4, -1])  # activations continuous at t1
+        eq(X2[0:2, -1] - X1[0:2, 0])  # Eqs. 21-22
+        eq(X2[4:6, -1] - X1[2:4, 0])  # activations periodic
+        eq(X2[3, -1] - X1[1, 0] * r)  # impact-free engagement: chair speed periodic
+        eq(X2[2, -1] - v * (T1 + T2))  # Eq. 24
+
+        J = (effort(U1, T1) + effort(U2, T2)) / ((T1 + T2) * v)  # Eq. 14
+        self._nlp = {"x": L.vector(), "p": P, "f": J, "g": ca.vertcat(*g)}
+        self._lbg, self._ubg = np.concatenate(lbg), np.concatenate(ubg)
+        self._nlp_fun = ca.Function("nlp", [self._nlp["x"], P], [J, self._nlp["g"]])
+
+    def bounds(self, gear: float | str) -> tuple[np.ndarray, np.ndarray]:
+        """Variable bounds for a pinned gear ratio or ``"free"`` (Eqs. 15, 23, phase bounds)."""
+        L, n, b = self.layout, self.nodes, self.params.bounds
+        lo, hi = np.full(L.size, -np.inf), np.full(L.size, np.inf)
+        glo, ghi = self.gamma_bounds
+        gdlo, gdhi = self.gamma_dot_bounds
+        lo1 = np.array([glo, 0.0, 0.0, 0.0])  # gamma_dot > 0 in propulsion
+        hi1 = np.array([ghi, gdhi, 1.0, 1.0])
+        lo2 = np.array([glo, gdlo, -np.inf, 0.0, 0.0, 0.0])
+        hi2 = np.array([ghi, gdhi, np.inf, np.inf, 1.0, 1.0])
+        blocks = [("X1", lo1, hi1, n), ("X2", lo2, hi2, n)]
+        if midpoints(self.scheme):
+            blocks += [("M1", lo1, hi1, n - 1), ("M2", lo2, hi2, n - 1)]
+        for name, bl, bh, cols in blocks:
+            L.put(lo, name, np.repeat(bl[:, None], cols, 1))
+            L.put(hi, name, np.repeat(bh[:, None], cols, 1))
+        for name in ("U1", "U2"):  # Eq. 15
+            L.put(lo, name, 0.0)
+            L.put(hi, name, 1.0)
+        for name in ("T1", "T2"):
+            L.put(lo, name, b.phase_min)
+            L.put(hi, name, b.phase_max)
+        gl, gh = GEAR_FREE_BOUNDS if gear == "free" else (float(gear), float(gear))
+        L.put(lo, "gear", gl)
+        L.put(hi, "gear", gh)
+        # The chair starts the cycle at x = 0 (x is recovery-only; its first node is set by Eq. 17).
+        return lo, hi
+
+    # ------------------------------------------------------------------ solving
+    def solver(self, warm: bool) -> ca.Function:
+        """IPOPT solver (exact Hessian, tol 1e-6); a warm variant takes multipliers too.
+
+        Warm-start settings were chosen by measurement (benchmarks/ocp_benchmark.py): with the
+        adaptive barrier update and mu_init = 1e-6 a 0.1 m/s continuation step takes a median of
+        5 iterations, against 8 with the monotone update.
+        """
+        key = "warm" if warm else "cold"
+        if key not in self._solvers:
+            opts = {"ipopt.tol": 1e-6, "ipopt.constr_viol_tol": 1e-6, "ipopt.print_level": 0,
+                    "ipopt.sb": "yes", "print_time": False, "ipopt.max_iter": 3000,
+                    "ipopt.mu_strategy": "adaptive"}
+            if warm:
+                opts.update({"ipopt.warm_start_init_point": "yes", "ipopt.mu_init": 1e-6,
+                             "ipopt.warm_start_bound_push": 1e-9, "ipopt.warm_start_mult_bound_push": 1e-9,
+                             "ipopt.warm_start_slack_bound_push": 1e-9})
+            opts.update(self._ipopt_options)
+            if self._solvers:  # reuse the derivative functions generated for the other variant
+                other = next(iter(self._solvers.values()))
+                opts.update({"hess_lag": other.get_function("nlp_hess_l"),
+                             "jac_g": other.get_function("nlp_jac_g"),
+                             "grad_f": other.get_function("nlp_grad_f")})
+            self._solvers[key] = ca.nlpsol(f"lever_ocp_{key}", "ipopt", self._nlp, opts)
+        return self._solvers[key]
+
+    def solve(self, speed: float, slope_deg: float = 0.0, gear: float | str = 1.0,
+              guess: Solution | np.ndarray | None = None) -> Solution:
+        """Solve one case; warm-start from a previous Solution, or cold-start from a generated guess."""
+        if not (math.isfinite(speed) and speed > 0):
+            raise ValueError(f"mean speed must be > 0 m/s, got {speed}")
+        lbx, ubx = self.bounds(gear)
+        pv = [speed, math.radians(slope_deg)]
+        warm = isinstance(guess, Solution)
+        if warm:
+            w0 = guess.w.copy()
+            extra = {"lam_x0": guess.lam_x, "lam_g0": guess.lam_g}
+            if gear != "free":
+                self.layout.put(w0, "gear", float(gear))
+        else:
+            start_gear = 1.0 if gear == "free" else float(gear)
+            w0 = guess if guess is not None else initial_guess(self, speed, start_gear)
+            extra = {}
+        w0 = np.clip(w0, lbx, ubx)
+        solver = self.solver(warm)
+        t0 = time.perf_counter()
+        sol = solver(x0=w0, p=pv, lbx=lbx, ubx=ubx, lbg=self._lbg, ubg=self._ubg, **extra)
+        elapsed = time.perf_counter() - t0
+        stats = solver.stats()
+        w = np.asarray(sol["x"]).ravel()
+        L = self.layout
+        return Solution(
+            X1=L.get(w, "X1"), U1=L.get(w, "U1"), X2=L.get(w, "X2"), U2=L.get(w, "U2"),
+            T1=float(L.get(w, "T1")[0, 0]), T2=float(L.get(w, "T2")[0, 0]),
+            gear=float(L.get(w, "gear")[0, 0]),
+            objective=float(sol["f"]), speed=speed, slope_deg=slope_deg,
+            success=bool(stats["success"]), status=str(stats["return_status"]),
+            iterations=int(stats.get("iter_count", -1)), solve_time_s=elapsed,
+            w=w, lam_x=np.asarray(sol["lam_x"]).ravel(), lam_g=np.asarray(sol["lam_g"]).ravel())
+
+    def constraint_values(self, sol: Solution) -> tuple[float, np.ndarray]:
+        """Objective and constraint vector g of the NLP at a solution (for checks)."""
+        J, g = self._nlp_fun(sol.w, [sol.speed, math.radians(sol.slope_deg)])
+        return float(J), np.asarray(g).ravel()

@@ -1,0 +1,107 @@
+"""``python -m ocp.solve``: solve one case by the paper's continuation and write ``result.npz``.
+
+Example: ``python -m ocp.solve --config B2 --gear 1.75 --speed 1.0 -o result.npz``
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+from collections.abc import Sequence
+
+from exuchair.cli import Parser, UsageError, run
+from exuchair.ema import EMASurface, shipped_surface
+from exuchair.params import CONFIGURATIONS, Params, configuration, load_params
+from ocp.collocation import SCHEMES
+from ocp.continuation import ContinuationError, chain, run_chain, to_result
+from ocp.problem import GEAR_FREE_BOUNDS, LeverOCP
+
+
+def _gear(text: str) -> float | str:
+    if text == "free":
+        return "free"
+    try:
+        value = float(text)
+    except ValueError:
+        raise UsageError(f"--gear must be a number or 'free', got {text!r}") from None
+    if not (math.isfinite(value) and value > 0):
+        raise UsageError(f"--gear must be > 0, got {text}")
+    return value
+
+
+def parser() -> Parser:
+    """Command-line interface of ``ocp.solve``."""
+    ap = Parser(prog="python -m ocp.solve", description=__doc__.splitlines()[0])
+    ap.add_argument("--config", required=True, help=f"configuration: {', '.join(CONFIGURATIONS)}")
+    ap.add_argument("--gear", required=True,
+                    help=f"gear ratio i_r, or 'free' to optimize it within {GEAR_FREE_BOUNDS}")
+    ap.add_argument("--speed", type=float, required=True, help="mean speed [m/s], > 0")
+    ap.add_argument("--slope", type=float, default=0.0, help="slope [deg], > 0 uphill (default 0)")
+    ap.add_argument("--ema", help="EMA surface file (.npz, SPEC format); default: the shipped one")
+    ap.add_argument("--params", help="parameter file (TOML/JSON) applied over the configuration")
+    ap.add_argument("--nodes", type=int, help="collocation points per phase (default 51)")
+    ap.add_argument("--scheme", choices=SCHEMES, default=SCHEMES[0], help="collocation scheme")
+    ap.add_argument("--quiet", action="store_true", help="print only the summary")
+    ap.add_argument("-o", "--output", default="result.npz", help="result file (default result.npz)")
+    return ap
+
+
+def setup(config: str, params_file: str | None, ema_file: str | None,
+          nodes: int | None) -> tuple[Params, EMASurface, int | None]:
+    """Validated parameters, EMA surface and mesh of a case (raises one-line errors)."""
+    if config not in CONFIGURATIONS:
+        raise UsageError(f"unknown configuration {config!r}; choose one of {', '.join(CONFIGURATIONS)}")
+    p = configuration(config)
+    if params_file:
+        p = load_params(params_file, base=p)
+    ema = EMASurface.load(ema_file) if ema_file else shipped_surface(config)
+    if nodes is not None and nodes < 5:
+        raise UsageError(f"--nodes must be >= 5, got {nodes}")
+    return p, ema, nodes
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point; returns the exit status."""
+    args = parser().parse_args(argv)
+    gear = _gear(args.gear)
+    if not (math.isfinite(args.speed) and args.speed > 0):
+        raise UsageError(f"--speed must be > 0 m/s, got {args.speed}")
+    if not (math.isfinite(args.slope) and abs(args.slope) < 45):
+        raise UsageError(f"--slope must be a finite angle below 45 deg, got {args.slope}")
+    p, ema, nodes = setup(args.config, args.params, args.ema, args.nodes)
+    t0 = time.perf_counter()
+    ocp = LeverOCP(p.with_gear(gear if gear != "free" else p.transmission.gear), ema, nodes, args.scheme)
+    steps = chain(args.speed, args.slope)
+    iterations = 0
+
+    def report(step, sol):
+        nonlocal iterations
+        iterations += sol.iterations
+        if not args.quiet:
+            print(f"  {step.speed:4.2f} m/s {step.slope_deg:4.1f} deg: J = {sol.objective:.6g}  "
+                  f"{sol.status} ({sol.iterations} it, {sol.solve_time_s:.3f} s)", file=sys.stderr)
+
+    try:
+        *_, (_, sol) = run_chain(ocp, steps, gear, on_step=report)
+    except ContinuationError as exc:
+        print(f"python -m ocp.solve: error: {exc}", file=sys.stderr)
+        return 1
+    wall = time.perf_counter() - t0
+    result = to_result(ocp, sol, args.config)
+    result.save(args.output)
+    label = f"{result.gear:g}"
+    if gear == "free":
+        label = f"{result.gear:.4f} (optimized within {GEAR_FREE_BOUNDS})"
+    print(f"{args.config} gear {label} speed {args.speed:g} m/s slope {args.slope:g} deg")
+    print(f"objective J      {result.objective:.6g}")
+    print(f"duty cycle t1/t2 {result.duty_cycle:.4f}  (t1 = {result.t1:.4f} s, t2 = {result.t2:.4f} s)")
+    print(f"cadence 1/t2     {result.cadence:.4f} Hz")
+    print(f"IPOPT            {sol.status}, {sol.iterations} iterations (chain: {len(steps)} solves, "
+          f"{iterations} iterations)")
+    print(f"wall time        {wall:.2f} s (build {ocp.build_time_s:.2f} s)  -> {args.output}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(run(main, prog="python -m ocp.solve"))

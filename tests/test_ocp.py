@@ -1,0 +1,127 @@
+"""The two-phase OCP: every constraint re-checked independently of the solver.
+
+A solved case (B2, gear 1.75, continuation to 0.5 m/s, 101 points per phase so that the
+transcription error is below the 1e-6 tolerance) is checked against the paper's equations
+directly: dynamics by integrating the ODEs between nodes with scipy at tight tolerance,
+transitions and periodicity, mean speed, bounds, joint limits, Eq. 16, and the objective by an
+independent quadrature. A re-solve from the solution must converge at once to the same optimum.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from exuchair.ema import shipped_surface
+from exuchair.kinematics import fourbar
+from exuchair.params import CONFIGURATIONS, configuration
+from ocp.continuation import chain, run_chain, slope_steps, to_result
+from ocp.problem import LeverOCP
+
+GEAR = 1.75
+TOL = 1e-6
+
+
+@pytest.fixture(scope="module")
+def solved():
+    p = configuration("B2").with_gear(GEAR)
+    ocp = LeverOCP(p, shipped_surface("B2"), nodes=101)
+    *_, (_, sol) = run_chain(ocp, chain(0.5, 0.0), GEAR)
+    return ocp, sol, to_result(ocp, sol, "B2")
+
+
+def _integrate_phase(f, t, X, U, gear, phi):
+    """Max |x(t_{k+1}) - X_{k+1}| per state, integrating from each node with linear controls."""
+    worst = np.zeros(X.shape[0])
+    for k in range(len(t) - 1):
+        def rhs(tt, x, k=k):
+            s = (tt - t[k]) / (t[k + 1] - t[k])
+            return np.asarray(f(x, U[:, k] * (1 - s) + U[:, k + 1] * s, gear, phi)).ravel()
+
+        y = solve_ivp(rhs, (t[k], t[k + 1]), X[:, k], method="DOP853", rtol=1e-12, atol=1e-13).y[:, -1]
+        worst = np.maximum(worst, np.abs(y - X[:, k + 1]))
+    return worst
+
+
+def test_dynamics_defects_by_independent_integration(solved):
+    ocp, sol, r = solved
+    n = ocp.nodes
+    t1 = np.linspace(0, sol.T1, n)
+    t2 = np.linspace(sol.T1, sol.T1 + sol.T2, n)
+    e1 = _integrate_phase(ocp.f1, t1, sol.X1, sol.U1, sol.gear, 0.0)
+    e2 = _integrate_phase(ocp.f2, t2, sol.X2, sol.U2, sol.gear, 0.0)
+    assert e1.max() < TOL, e1
+    assert e2.max() < TOL, e2
+
+
+def test_transitions_periodicity_and_mean_speed(solved):
+    ocp, sol, r = solved
+    ir_rw = sol.gear * configuration("B2").chair.wheel_radius
+    X1, X2 = sol.X1, sol.X2
+    assert abs(X2[2, 0] - (X1[0, -1] - X1[0, 0]) * ir_rw) < TOL  # Eq. 17
+    assert abs(X2[3, 0] - X1[1, -1] * ir_rw) < TOL  # Eq. 18
+    assert np.abs(X2[:2, 0] - X1[:2, -1]).max() < TOL  # Eqs. 19-20
+    assert np.abs(X2[:2, -1] - X1[:2, 0]).max() < TOL  # Eqs. 21-22
+    assert np.abs(X2[4:, -1] - X1[2:, 0]).max() < TOL  # activations periodic
+    assert abs(X2[3, -1] - X1[1, 0] * ir_rw) < TOL  # impact-free engagement
+    assert abs(r.x[-1] - 0.5 * r.t2) < TOL  # Eq. 24
+    # the result file's own view: the state after one cycle equals the initial state
+    assert abs(r.gamma[-1] - r.gamma[0]) < TOL and abs(r.x_dot[-1] - r.x_dot[0]) < TOL
+
+
+def test_bounds_joint_limits_and_no_coupling(solved):
+    ocp, sol, r = solved
+    p = ocp.params
+    for key in ("u_ago", "u_ant", "a_ago", "a_ant"):
+        v = getattr(r, key)
+        assert v.min() >= -TOL and v.max() <= 1 + TOL  # Eq. 15
+    assert r.gamma_dot[r.phase == 1].min() >= -TOL  # propulsion: lever moves forward
+    rec = r.phase == 2
+    assert np.max(sol.gear * p.chair.wheel_radius * r.gamma_dot[rec] - r.x_dot[rec]) < TOL  # Eq. 16
+    ang = fourbar(p).angles(r.gamma)  # Eq. 23 along the whole cycle
+    (a0, a1), (b0, b1) = p.bounds.alpha_range, p.bounds.beta_range
+    assert ang["alpha"].min() >= a0 - TOL and ang["alpha"].max() <= a1 + TOL
+    assert ang["beta"].min() >= b0 - TOL and ang["beta"].max() <= b1 + TOL
+    b = p.bounds
+    assert b.phase_min - TOL <= r.t1 <= b.phase_max + TOL
+    assert b.phase_min - TOL <= r.t2 - r.t1 <= b.phase_max + TOL
+
+
+def test_objective_by_independent_quadrature(solved):
+    _, _, r = solved
+    total = 0.0
+    for ph in (1, 2):  # fine sampling of the piecewise-linear excitations, trapezoid rule
+        sel = r.phase == ph
+        tf = np.linspace(r.t[sel][0], r.t[sel][-1], 200_001)
+        for u in (r.u_ago, r.u_ant):
+            total += np.trapezoid(np.interp(tf, r.t[sel], u[sel]) ** 2, tf)
+    J = total / (r.t2 * r.speed)  # Eq. 14
+    assert J == pytest.approx(r.objective, rel=1e-6)
+
+
+def test_resolve_from_solution_is_immediate(solved):
+    ocp, sol, _ = solved
+    again = ocp.solve(sol.speed, sol.slope_deg, GEAR, sol)
+    assert again.success
+    assert again.iterations <= 3
+    assert again.objective == pytest.approx(sol.objective, rel=1e-7)
+
+
+@pytest.mark.parametrize("config", list(CONFIGURATIONS))
+def test_cold_start_converges(config):
+    ocp = LeverOCP(configuration(config), shipped_surface(config))
+    sol = ocp.solve(0.1, 0.0, 1.0)
+    assert sol.success, sol.status
+    assert sol.objective > 0 and math.isfinite(sol.objective)
+
+
+def test_continuation_steps_follow_the_paper():
+    level = chain(1.0, 0.0)
+    assert [s.speed for s in level] == pytest.approx([0.1 * k for k in range(1, 11)])
+    slope = chain(0.5, 4.0)
+    assert [(s.speed, s.slope_deg) for s in slope[5:]] == pytest.approx(
+        [(0.1, 1), (0.2, 1), (0.3, 1), (0.4, 1), (0.5, 1), (0.5, 2), (0.5, 3), (0.5, 4)])
+    assert slope_steps(0.3, 1.0)[-1].speed == pytest.approx(0.3)
