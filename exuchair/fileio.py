@@ -6,6 +6,7 @@ import io
 import os
 import tempfile
 import zipfile
+import zlib
 from pathlib import Path
 from typing import Any
 
@@ -16,12 +17,19 @@ class FileFormatError(ValueError):
     """A missing, unreadable or malformed input file."""
 
 
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
 def atomic_write_bytes(path: str | Path, data: bytes) -> None:
     """Write ``data`` to ``path`` so that readers see either the old or the complete new file."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=path.parent)
     try:
+        os.fchmod(fd, 0o666 & ~_umask())  # mkstemp creates 0600; give the usual file mode
         with os.fdopen(fd, "wb") as fh:
             fh.write(data)
             fh.flush()
@@ -49,8 +57,10 @@ def load_npz(path: str | Path, what: str = "file") -> dict[str, np.ndarray]:
     path = Path(path)
     if not path.is_file():
         raise FileFormatError(f"{what} {path}: no such file")
+    if not zipfile.is_zipfile(path):  # also rejects .npy and pickles before numpy looks at them
+        raise FileFormatError(f"{what} {path}: not a .npz archive (no zip structure)")
     try:
         with np.load(path, allow_pickle=False) as data:
             return {k: data[k] for k in data.files}
-    except (OSError, ValueError, EOFError, zipfile.BadZipFile, KeyError) as exc:
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile, KeyError, zlib.error) as exc:
         raise FileFormatError(f"{what} {path}: not a readable .npz ({exc})") from exc

@@ -113,21 +113,28 @@ class FourBar:
     def angles(self, gamma) -> dict[str, np.ndarray]:
         """alpha, beta [rad] and their first and second derivatives w.r.t. gamma."""
         gamma = np.atleast_1d(np.asarray(gamma, dtype=float))
+        keys = self.f_angles.name_out()
+        if gamma.size == 0:  # CasADi would read an empty input as gamma = 0
+            return {k: np.empty(0) for k in keys}
         self.check_closes(gamma)
         out = self.f_angles(ca.DM(gamma).T)
-        keys = self.f_angles.name_out()
-        return {k: np.asarray(v).ravel() for k, v in zip(keys, out)}
+        return {k: np.asarray(v).ravel() for k, v in zip(keys, out, strict=True)}
 
     def points(self, gamma) -> dict[str, np.ndarray]:
         """Joint positions [m], each of shape (n, 2), chair frame."""
         gamma = np.atleast_1d(np.asarray(gamma, dtype=float))
+        if gamma.size == 0:
+            return {k: np.empty((0, 2)) for k in self._point_names}
         self.check_closes(gamma)
         out = self.f_points(ca.DM(gamma).T)
-        return {k: np.asarray(v).T for k, v in zip(self._point_names, out)}
+        return {k: np.asarray(v).T for k, v in zip(self._point_names, out, strict=True)}
 
     def closes(self, gamma) -> np.ndarray:
         """True where the shoulder-hand distance is reachable by the arm."""
-        c = np.asarray(self.f_cos_beta(ca.DM(np.atleast_1d(gamma).astype(float)).T)).ravel()
+        gamma = np.atleast_1d(np.asarray(gamma, dtype=float))
+        if gamma.size == 0:
+            return np.zeros(0, dtype=bool)
+        c = np.asarray(self.f_cos_beta(ca.DM(gamma).T)).ravel()
         return np.abs(c) <= 1.0
 
     def check_closes(self, gamma) -> None:

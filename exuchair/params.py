@@ -213,12 +213,17 @@ def _check_value(key: str, value: Any) -> None:
     name = key.rsplit(".", 1)[-1]
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ParameterError(f"parameter {key}: expected a number, got {value!r}")
-    if not math.isfinite(value):
+    try:
+        finite = math.isfinite(value)
+    except OverflowError:  # an integer too large for a float
+        finite = False
+    if not finite:
         raise ParameterError(f"parameter {key}: must be finite, got {value!r}")
     if name in _MAY_BE_NEGATIVE:
         return
     if value < 0 or (value == 0 and name not in _MAY_BE_ZERO):
-        raise ParameterError(f"parameter {key}: must be {'>= 0' if name in _MAY_BE_ZERO else '> 0'}, got {value!r}")
+        bound = ">= 0" if name in _MAY_BE_ZERO else "> 0"
+        raise ParameterError(f"parameter {key}: must be {bound}, got {value!r}")
 
 
 def _walk(obj: Any, prefix: str = ""):
@@ -291,7 +296,8 @@ def _merge(obj: Any, data: Any, prefix: str) -> Any:
             changes[key] = _merge(current, value, f"{prefix}{key}.")
         else:
             _check_value(prefix + key, value)
-            changes[key] = int(value) if isinstance(current, int) and float(value).is_integer() else float(value)
+            as_int = isinstance(current, int) and float(value).is_integer()
+            changes[key] = int(value) if as_int else float(value)
     try:
         return replace(obj, **changes)
     except ParameterError:

@@ -72,10 +72,10 @@ class Result:
         out = []
         for u in (self.u_ago, self.u_ant):
             vals = np.empty_like(t)
+            t_switch = self.t[self.phase == 1][-1]
             for ph in (1, 2):
                 sel = self.phase == ph
-                lo, hi = self.t[sel][0], self.t[sel][-1]
-                mask = (t >= lo) & (t <= hi) if ph == 1 else (t > self.t1)
+                mask = (t <= t_switch) if ph == 1 else (t > t_switch)  # constant outside [t0, t2]
                 vals[mask] = np.interp(t[mask], self.t[sel], u[sel])
             out.append(vals)
         return out[0], out[1]
@@ -96,25 +96,36 @@ class Result:
         where = f"result file {path}"
         if "schema_version" not in data:
             raise ResultError(f"{where}: no schema_version (not an exuchair result)")
-        if int(data["schema_version"]) != SCHEMA_VERSION:
-            raise ResultError(f"{where}: schema_version {int(data['schema_version'])}, "
-                              f"this exuchair reads {SCHEMA_VERSION}")
+        version = data["schema_version"]
+        if version.shape != () or not np.issubdtype(version.dtype, np.integer):
+            raise ResultError(f"{where}: schema_version must be an integer, got {version!r}")
+        if int(version) != SCHEMA_VERSION:
+            raise ResultError(f"{where}: schema_version {int(version)}, this exuchair reads {SCHEMA_VERSION}")
         missing = [k for k in TRAJECTORY_KEYS + SCALAR_KEYS + TEXT_KEYS if k not in data]
         if missing:
             raise ResultError(f"{where}: missing key(s) {', '.join(missing)}")
-        n = data["t"].shape
+        n = data["t"].size
         for k in TRAJECTORY_KEYS:
-            if data[k].shape != n or data[k].ndim != 1:
-                raise ResultError(f"{where}: {k} has shape {data[k].shape}, expected {n}")
-            if not np.all(np.isfinite(data[k])):
-                raise ResultError(f"{where}: {k} contains NaN or inf")
-        if not set(np.unique(data["phase"])) == {1, 2} or np.any(np.diff(data["t"]) < 0):
-            raise ResultError(f"{where}: phase must hold 1 and 2 and t must not decrease")
+            if data[k].shape != (n,):
+                raise ResultError(f"{where}: {k} has shape {data[k].shape}, expected ({n},) like t")
+            if not np.issubdtype(data[k].dtype, np.number) or not np.all(np.isfinite(data[k])):
+                raise ResultError(f"{where}: {k} must hold finite numbers")
+        phase = data["phase"]
+        if set(np.unique(phase)) != {1, 2} or np.any(np.diff(phase) < 0) or np.any(np.diff(data["t"]) < 0):
+            raise ResultError(f"{where}: phase must run 1 then 2 and t must not decrease")
+        for k in SCALAR_KEYS:  # the objective may be NaN (a case that did not converge)
+            v = data[k]
+            numeric = v.shape == () and np.issubdtype(v.dtype, np.number)
+            if not numeric or not (k == "objective" or np.isfinite(v)):
+                raise ResultError(f"{where}: {k} must be a finite number, got {v!r}")
         try:
             params = from_dict(json.loads(str(data["params_json"])))
         except (ValueError, ParameterError) as exc:
             raise ResultError(f"{where}: bad params_json ({exc})") from None
-        ema = EMASurface.from_arrays(data, "ema_", what=where)
+        try:
+            ema = EMASurface.from_arrays(data, "ema_", what=where)
+        except FileFormatError as exc:
+            raise ResultError(str(exc)) from None
         scalars = {k: float(data[k]) for k in SCALAR_KEYS}
         iterations = int(scalars.pop("iterations"))
         known = set(TRAJECTORY_KEYS + SCALAR_KEYS + TEXT_KEYS) | {"schema_version"}

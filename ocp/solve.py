@@ -42,6 +42,7 @@ def parser() -> Parser:
     ap.add_argument("--params", help="parameter file (TOML/JSON) applied over the configuration")
     ap.add_argument("--nodes", type=int, help="collocation points per phase (default 51)")
     ap.add_argument("--scheme", choices=SCHEMES, default=SCHEMES[0], help="collocation scheme")
+    ap.add_argument("--plot", metavar="PNG", help="also draw the paper's Fig. 3 traces of the cycle")
     ap.add_argument("--quiet", action="store_true", help="print only the summary")
     ap.add_argument("-o", "--output", default="result.npz", help="result file (default result.npz)")
     return ap
@@ -100,6 +101,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     print(f"IPOPT            {sol.status}, {sol.iterations} iterations (chain: {len(steps)} solves, "
           f"{iterations} iterations)")
     print(f"wall time        {wall:.2f} s (build {ocp.build_time_s:.2f} s)  -> {args.output}")
+    if args.plot:
+        from ocp.figures import fig3_traces
+
+        fig3_traces(result, args.plot)
+        print(f"Fig. 3 traces    -> {args.plot}")
     return 0
 
 

@@ -1,0 +1,74 @@
+"""Shared fixtures: parameter sets, conservative variants, analytic EMA surfaces.
+
+No EMA surface ships with the foundation, so the surfaces here are built from closed-form
+torque functions; tests can compare the spline against the exact function off the grid.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from exuchair.ema import EMASurface
+from exuchair.params import CONFIGURATIONS, Params, configuration
+
+ALL_CONFIGS: tuple[str, ...] = tuple(CONFIGURATIONS)
+
+# Lever-speed range of the paper's grid [rad/s].
+GAMMA_DOT_MAX = 5.0 * np.pi / 3.0
+
+
+def conservative(p: Params) -> Params:
+    """``p`` without rolling resistance: only gravity and inertia remain (a conservative model)."""
+    return replace(p, chair=replace(p.chair, rolling_resistance=0.0))
+
+
+def analytic_ago(gamma: np.ndarray, gamma_dot: np.ndarray) -> np.ndarray:
+    """A smooth, strictly positive agonist capacity [N m]: angle dependence times a
+    force-velocity-like factor falling with lever speed [rad] [rad/s]."""
+    fv = 1.0 - 0.45 * np.tanh(gamma_dot / 2.0)
+    return 60.0 * (1.0 + 0.3 * np.sin(2.0 * gamma)) * fv
+
+
+def analytic_ant(gamma: np.ndarray, gamma_dot: np.ndarray) -> np.ndarray:
+    """A smooth, strictly negative antagonist capacity [N m] (stronger when the lever moves
+    forward, i.e. when the antagonist lengthens) [rad] [rad/s]."""
+    fv = 1.0 + 0.45 * np.tanh(gamma_dot / 2.0)
+    return -40.0 * (1.0 + 0.2 * np.cos(gamma) ** 2) * fv
+
+
+def make_surface(gamma_lo: float = -0.6, gamma_hi: float = 1.2, n: int = 35, m: int = 49,
+                 config: str = "test", source: str = "analytic") -> EMASurface:
+    """Analytic surface on an n x m uniform grid over [gamma_lo, gamma_hi] [rad] x +-5pi/3 rad/s."""
+    gamma = np.linspace(gamma_lo, gamma_hi, n)
+    gamma_dot = np.linspace(-GAMMA_DOT_MAX, GAMMA_DOT_MAX, m)
+    G, GD = np.meshgrid(gamma, gamma_dot, indexing="ij")
+    return EMASurface(gamma, gamma_dot, analytic_ago(G, GD), analytic_ant(G, GD),
+                      config=config, source=source)
+
+
+@pytest.fixture
+def surface() -> EMASurface:
+    """The paper-sized (35 x 49) analytic surface."""
+    return make_surface()
+
+
+@pytest.fixture
+def surface_factory() -> Callable[..., EMASurface]:
+    """Builder of analytic surfaces of any grid size."""
+    return make_surface
+
+
+@pytest.fixture(params=ALL_CONFIGS)
+def config_params(request: pytest.FixtureRequest) -> Params:
+    """Parameter set of each of the seven configurations A0, B1-B3, C1-C3."""
+    return configuration(request.param)
+
+
+@pytest.fixture
+def b2() -> Params:
+    """The paper's best-performing configuration B2 with SPEC defaults."""
+    return configuration("B2")

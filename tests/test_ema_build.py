@@ -1,0 +1,245 @@
+"""EMA builder (issue 5): OpenSim model, Eqs. 6-9, shipped surfaces, command line.
+
+OpenSim is never imported in this process: its wheel bundles libcasadi 3.7, which clashes
+with CasADi 3.8 used by the kinematics. Tests that need OpenSim run it through the worker
+subprocess, and are skipped (without importing it) only where the package is not installed;
+CI installs the ``opensim`` extra, so there they run.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib.util
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from exuchair import ema_build
+from exuchair.ema import EMASurface, shipped_path
+from exuchair.kinematics import fourbar
+from exuchair.musculoskeletal import ELBOW, MOMENT_ARM_RANGES, MUSCLES, SHOULDER
+from exuchair.params import CONFIGURATIONS, configuration
+
+ROOT = Path(__file__).resolve().parents[1]
+needs_opensim = pytest.mark.skipif(importlib.util.find_spec("opensim") is None,
+                                   reason="the opensim extra is not installed")
+
+
+def _cli(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "exuchair.ema", *args], capture_output=True, text=True,
+                          cwd=ROOT, timeout=300)
+
+
+def _shipped(config: str) -> EMASurface:
+    return EMASurface.load(shipped_path(config))
+
+
+# ---------------------------------------------------------------- process separation
+
+
+def test_worker_side_never_imports_casadi_and_builder_never_imports_opensim():
+    code = ("import sys, exuchair.opensim_worker, exuchair.musculoskeletal, exuchair.params, "
+            "exuchair.fileio; sys.exit(int('casadi' in sys.modules))")
+    assert subprocess.run([sys.executable, "-c", code], cwd=ROOT).returncode == 0
+    code = ("import sys, exuchair.ema_build, exuchair.ema_cli, exuchair.ema; "
+            "sys.exit(int('opensim' in sys.modules))")
+    assert subprocess.run([sys.executable, "-c", code], cwd=ROOT).returncode == 0
+
+
+# ---------------------------------------------------------------- Eqs. 7-9 on known numbers
+
+
+def test_ema_torques_split_by_sign_of_lambda_and_count_both_arms():
+    lam = np.array([[0.10, -0.20, 0.0]])  # m/rad, one gamma, three muscles
+    force = np.array([[[100.0, 50.0, 900.0], [200.0, 10.0, 900.0]]])  # two speeds
+    ago, ant = ema_build.ema_torques(lam, force, sides=2)
+    np.testing.assert_allclose(ago, [[20.0, 40.0]])  # Eq. 8: 2 * 0.1 * F_1
+    np.testing.assert_allclose(ant, [[-20.0, -4.0]])  # Eq. 9: 2 * (-0.2) * F_2
+
+
+def test_model_table_covers_the_required_muscle_groups():
+    names = {m.name for m in MUSCLES}
+    assert len(MUSCLES) >= 12
+    assert {"DELT1", "PECM1", "CORB", "DELT3", "TMAJ", "BRA", "BRD", "TRIlat", "TRImed", "BIClong",
+            "BICshort", "TRIlong"} <= names and any(n.startswith("LAT") for n in names)
+    for m in MUSCLES:
+        assert 100.0 < m.max_isometric_force < 1500.0 and 0.02 < m.optimal_fiber_length < 0.3
+        assert 0.0 < m.tendon_slack_length < 0.3 and 0.0 <= m.pennation_deg < 30.0
+
+
+# ---------------------------------------------------------------- OpenSim model
+
+
+@needs_opensim
+def test_moment_arms_within_published_ranges_and_signs_over_the_joint_ranges():
+    pairs = sorted({(a, b) for _, _, a, b, _, _ in MOMENT_ARM_RANGES})
+    alpha, beta = np.radians([a for a, _ in pairs]), np.radians([b for _, b in pairs])
+    grid = ema_build.run_worker(ema_build.DEFAULT_MODEL, SHOULDER, ELBOW, alpha, beta,
+                                np.zeros((len(pairs), 1)), np.zeros((len(pairs), 1)))
+    for name, coord, a, b, lo, hi in MOMENT_ARM_RANGES:
+        j, i = pairs.index((a, b)), grid.muscles.index(name)
+        r = (grid.moment_arm_shoulder if coord == SHOULDER else grid.moment_arm_elbow)[j, i]
+        assert lo <= r <= hi, f"{name} about {coord} at alpha={a}, beta={b} deg: {100 * r:.2f} cm"
+    # over the whole elbow range the flexors flex and the extensors extend
+    beta = np.radians(np.linspace(12.0, 138.0, 8))
+    grid = ema_build.run_worker(ema_build.DEFAULT_MODEL, SHOULDER, ELBOW, np.full(8, 0.3), beta,
+                                np.zeros((8, 1)), np.zeros((8, 1)))
+    for m in MUSCLES:
+        r = grid.moment_arm_elbow[:, grid.muscles.index(m.name)]
+        if m.name in ("BRA", "BRD", "BIClong", "BICshort"):
+            assert np.all(r > 0.005), m.name
+        elif m.name.startswith("TRI"):
+            assert np.all(r < -0.01), m.name
+        else:
+            assert np.all(np.abs(r) < 1e-9), m.name  # monoarticular shoulder muscles
+
+
+@needs_opensim
+def test_shipped_model_is_the_one_built_in_code(tmp_path):
+    path = ema_build.write_default_model(tmp_path / "upper_limb.osim")
+    assert path.read_bytes() == ema_build.DEFAULT_MODEL.read_bytes(), \
+        "exuchair/musculoskeletal.py changed: run python -m exuchair.ema build --all"
+
+
+@needs_opensim
+@pytest.mark.parametrize("config", ["B2", "C2", "A0"])
+def test_lambda_equals_minus_the_length_derivative_along_the_lever(config):
+    p = configuration(config)
+    fb = fourbar(p)
+    lo, hi = fb.feasible_interval()
+    gamma = np.linspace(lo + 0.02, hi - 0.02, 5)
+    h = 1e-5
+    g_all = np.concatenate([gamma, gamma - h, gamma + h])
+    ang = fb.angles(g_all)
+    grid = ema_build.run_worker(ema_build.DEFAULT_MODEL, SHOULDER, ELBOW, ang["alpha"], ang["beta"],
+                                np.zeros((15, 1)), np.zeros((15, 1)))
+    lam = ema_build.lever_moment_arms(grid, ang["dalpha"], ang["dbeta"])[:5]  # Eq. 7
+    dl = (grid.length[10:] - grid.length[5:10]) / (2 * h)
+    np.testing.assert_allclose(lam, -dl, rtol=1e-5, atol=2e-7)
+    i = {n: grid.muscles.index(n) for n in ("DELT1", "TRIlat", "BRA", "LAT2")}
+    # pushing the lever forward flexes the shoulder and extends the elbow
+    assert np.all(lam[:, i["DELT1"]] > 0) and np.all(lam[:, i["TRIlat"]] > 0)
+    assert np.all(lam[:, i["BRA"]] < 0) and np.all(lam[:, i["LAT2"]] < 0)
+
+
+@needs_opensim
+def test_rebuilding_on_a_coarse_grid_reproduces_the_shipped_file():
+    s = _shipped("B2")
+    ig, igd = [0, 11, 23, 34], [0, 12, 24, 36, 48]
+    b = ema_build.build("B2", gamma=s.gamma[ig], gamma_dot=s.gamma_dot[igd])
+    np.testing.assert_allclose(b.tau_ago, s.tau_ago[np.ix_(ig, igd)], rtol=1e-6)
+    np.testing.assert_allclose(b.tau_ant, s.tau_ant[np.ix_(ig, igd)], rtol=1e-6)
+
+
+@needs_opensim
+def test_any_model_with_named_coordinates_plugs_in(tmp_path):
+    text = ema_build.DEFAULT_MODEL.read_text()
+    other = tmp_path / "lab_model.osim"
+    other.write_text(text.replace(SHOULDER, "arm_flex_r").replace(ELBOW, "elbow_flex_r"))
+    out = tmp_path / "lab_B2.npz"
+    r = _cli("build", "--config", "B2", "--model", str(other), "--shoulder", "arm_flex_r",
+             "--elbow", "elbow_flex_r", "--gamma-points", "5", "--gamma-dot-points", "5", "-o", str(out))
+    assert r.returncode == 0, r.stderr
+    lab = EMASurface.load(out)
+    ref = ema_build.build("B2", gamma=lab.gamma, gamma_dot=lab.gamma_dot)
+    np.testing.assert_allclose(lab.tau_ago, ref.tau_ago, rtol=1e-12)
+    assert json.loads(lab.source)["shoulder"] == "arm_flex_r"
+    r = _cli("build", "--config", "B2", "--model", str(other), "-o", str(out))  # default names absent
+    assert r.returncode == 2 and "no coordinate 'shoulder_flexion'" in r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1 and "Traceback" not in r.stderr
+
+
+@needs_opensim
+def test_speed_blind_muscle_models_are_reported(tmp_path):
+    other = tmp_path / "millard.osim"  # Millard2012Equilibrium's equilibrium ignores the path speed
+    text = ema_build.DEFAULT_MODEL.read_text()
+    other.write_text(text.replace("Thelen2003Muscle", "Millard2012EquilibriumMuscle"))
+    b = ema_build.build("B2", model=other, n_gamma=4, n_gamma_dot=5)
+    assert b.muscles.velocity_ignored.all()
+    assert np.ptp(b.tau_ago, axis=1).max() < 1e-6 * b.tau_ago.max()
+    assert json.loads(b.source)["velocity_ignored"] == list(b.muscles.muscles)
+
+
+# ---------------------------------------------------------------- shipped surfaces
+
+
+@pytest.mark.parametrize("config", list(CONFIGURATIONS))
+def test_shipped_surface_grid_signs_and_metadata(config):
+    s = _shipped(config)
+    lo, hi = fourbar(configuration(config)).feasible_interval()
+    np.testing.assert_allclose(s.gamma, np.linspace(lo, hi, 35), rtol=0, atol=1e-12)
+    np.testing.assert_allclose(s.gamma_dot, np.linspace(-5 * math.pi / 3, 5 * math.pi / 3, 49), atol=1e-12)
+    assert np.all(s.tau_ago >= 0) and np.all(s.tau_ant <= 0)
+    assert np.all(s.tau_ago[:, 24] > 10.0) and np.all(s.tau_ant[:, 24] < -10.0)  # real muscles on both sides
+    meta = json.loads(s.source)
+    assert s.config == meta["config"] == config
+    assert meta["model"].endswith("upper_limb.osim") and meta["sides"] == 2
+    assert meta["model_sha256"] == hashlib.sha256(ema_build.DEFAULT_MODEL.read_bytes()).hexdigest()
+    assert meta["grid"]["n_gamma"] == 35 and meta["grid"]["n_gamma_dot"] == 49
+    assert len(meta["muscles"]) >= 12 and meta["velocity_ignored"] == []
+    # Thelen's equilibrium may fail near v_max; such points are extrapolated and must stay rare
+    assert sum(meta["equilibrium_fallback_points"].values()) <= 0.001 * 35 * 49 * len(meta["muscles"])
+
+
+@pytest.mark.parametrize("config", list(CONFIGURATIONS))
+def test_force_velocity_concentric_below_and_eccentric_above_isometric(config):
+    s = _shipped(config)
+    iso = s.tau_ago[:, 24]  # gamma_dot = 0
+    assert np.all(s.tau_ago[:, 36] < iso) and np.all(s.tau_ago[:, 12] > iso)  # +-0.5 gd_max
+    # agonists shorten faster as gamma_dot grows: monotone decreasing; antagonists lengthen
+    assert np.all(np.diff(s.tau_ago, axis=1) < 0)
+    assert np.all(np.diff(s.tau_ant, axis=1) < 0)  # more negative: eccentric antagonists
+    assert np.all(s.tau_ago[:, -1] < 0.8 * iso)
+
+
+def test_lever_mechanical_advantage_orders_b_configurations():
+    """Longer levers (B1 < B2 < B3) give more isometric agonist torque at mid-stroke."""
+    mid = [float(np.median(_shipped(c).tau_ago[:, 24])) for c in ("A0", "B1", "B2", "B3")]
+    assert mid == sorted(mid) and mid[2] > 1.2 * mid[0]
+
+
+# ---------------------------------------------------------------- isometric switch, CLI
+
+
+def test_isometric_switch_on_any_file(tmp_path):
+    out = tmp_path / "iso.npz"
+    r = _cli("isometric", str(shipped_path("B2")), "-o", str(out))
+    assert r.returncode == 0, r.stderr
+    iso, ref = EMASurface.load(out), _shipped("B2")
+    for k in range(49):
+        np.testing.assert_allclose(iso.tau_ago[:, k], ref.tau_ago[:, 24], rtol=1e-9)
+        np.testing.assert_allclose(iso.tau_ant[:, k], ref.tau_ant[:, 24], rtol=1e-9)
+    assert "isometric" in iso.source
+
+
+@needs_opensim
+def test_cli_build_isometric_is_velocity_independent(tmp_path):
+    out = tmp_path / "b2.npz"
+    r = _cli("build", "--config", "B2", "--isometric", "--gamma-points", "6", "--gamma-dot-points", "5",
+             "-o", str(out))
+    assert r.returncode == 0, r.stderr
+    s = EMASurface.load(out)
+    assert s.tau_ago.shape == (6, 5) and np.ptp(s.tau_ago, axis=1).max() < 1e-9 * s.tau_ago.max()
+    ref = ema_build.build("B2", gamma=s.gamma, gamma_dot=np.array([0.0]))
+    np.testing.assert_allclose(s.tau_ago[:, 0], ref.tau_ago[:, 0], rtol=1e-9)
+
+
+def test_cli_plot_and_errors(tmp_path):
+    png = tmp_path / "b2.png"
+    r = _cli("plot", str(shipped_path("B2")), "-o", str(png))
+    assert r.returncode == 0, r.stderr
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 20_000
+    for args in (["build", "--config", "Z9"], ["plot", str(tmp_path / "missing.npz")], ["build"],
+                 ["plot", str(shipped_path("B2")), "--gamma", "120"],
+                 ["build", "--config", "B2", "--gamma-points", "2"], ["frobnicate"]):
+        r = _cli(*args)
+        assert r.returncode == 2, args
+        assert len(r.stderr.strip().splitlines()) == 1 and "Traceback" not in r.stderr, (args, r.stderr)
+    for args in (["--help"], ["build", "--help"], ["plot", "--help"]):
+        r = _cli(*args)
+        assert r.returncode == 0 and "usage" in r.stdout

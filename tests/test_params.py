@@ -1,0 +1,249 @@
+"""Parameters: SPEC defaults, anthropometry, configurations, validation, TOML/JSON files."""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+import pytest
+from conftest import ALL_CONFIGS
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from exuchair.params import (
+    CONFIGURATIONS,
+    ParameterError,
+    Params,
+    configuration,
+    from_dict,
+    load_params,
+    save_params,
+    scaled_user,
+    to_dict,
+    to_json,
+)
+
+
+def leaves(d: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+    """Flatten a nested dict to dotted keys."""
+    out: dict[str, Any] = {}
+    for k, v in d.items():
+        if isinstance(v, dict):
+            out.update(leaves(v, f"{prefix}{k}."))
+        else:
+            out[prefix + k] = v
+    return out
+
+
+def nested(key: str, value: Any) -> dict[str, Any]:
+    """``{'a': {'b': value}}`` from ``'a.b'``."""
+    *path, last = key.split(".")
+    d: dict[str, Any] = {last: value}
+    for k in reversed(path):
+        d = {k: d}
+    return d
+
+
+def write(tmp_path: Path, text: str, name: str = "p.toml") -> Path:
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+# ---------------------------------------------------------------- defaults
+
+
+def test_spec_defaults() -> None:
+    p = Params()
+    c, lv, a, b = p.chair, p.lever, p.activation, p.bounds
+    assert (c.wheel_radius, c.handrim_radius) == (0.30, 0.28)
+    assert (c.wheel_mass, c.wheel_inertia, c.mass) == (6.0, 0.28, 12.0)
+    assert (lv.mass, lv.inertia) == (0.8, 0.14)
+    assert (c.axle_x, c.axle_y) == (0.05, -0.73)  # 5 cm forward, 73 cm below the shoulder
+    assert c.rolling_resistance == 20.0  # 10 N per wheel
+    assert (a.t_act, a.t_deact) == (0.010, 0.040)
+    assert (b.elbow_min_deg, b.elbow_max_deg, b.shoulder_min_deg, b.shoulder_max_deg) == (12, 138, -28, 80)
+    assert (b.phase_min, b.phase_max, b.nodes) == (0.1, 3.0, 51)
+    assert (p.user.height, p.user.mass) == (1.70, 70.0)
+    assert p.bounds.beta_range == pytest.approx((math.radians(12), math.radians(138)), abs=1e-15)
+    assert p.bounds.alpha_range == pytest.approx((math.radians(-28), math.radians(80)), abs=1e-15)
+
+
+def test_winter_anthropometry_numbers() -> None:
+    """Winter (2009) Table 4.1 for 1.70 m / 70 kg, both arms together (hand computed here)."""
+    u = Params().user
+    assert u.upper_arm.mass == pytest.approx(2 * 0.028 * 70, rel=1e-14)  # 3.92 kg
+    assert u.upper_arm.length == pytest.approx(0.186 * 1.70, rel=1e-14)
+    assert u.upper_arm.com == pytest.approx(0.436 * 0.186 * 1.70, rel=1e-14)
+    assert u.upper_arm.inertia == pytest.approx(3.92 * (0.322 * 0.3162) ** 2, rel=1e-12)
+    assert u.forearm.mass == pytest.approx(2 * 0.022 * 70, rel=1e-14)  # 3.08 kg
+    assert u.forearm.length == pytest.approx(0.146 * 1.70 + 0.506 * 0.108 * 1.70, rel=1e-14)
+    assert u.forearm.com == pytest.approx(0.682 * 0.146 * 1.70, rel=1e-14)
+    assert u.trunk_mass == pytest.approx(70 - 3.92 - 3.08, rel=1e-14)
+    tall = scaled_user(1.90, 90.0)
+    assert tall.upper_arm.length == pytest.approx(0.186 * 1.90) and tall.forearm.mass == pytest.approx(3.96)
+
+
+@pytest.mark.parametrize("name", ALL_CONFIGS)
+def test_configurations_match_paper_fig2(name: str) -> None:
+    p = configuration(name)
+    expected_pivot = {"A": 0.0, "B": 0.0, "C": 0.3}[name[0]]
+    expected_hand = {"0": 0.28, "1": 0.4, "2": 0.5, "3": 0.6}[name[1]]
+    assert p.lever.pivot_x == expected_pivot
+    assert p.lever.hand == pytest.approx(expected_hand, abs=1e-15)
+    if name == "A0":
+        assert (p.lever.mass, p.lever.inertia) == (0.0, 0.0)
+    else:
+        assert (p.lever.mass, p.lever.inertia) == (0.8, 0.14)
+    assert p.chair == Params().chair and p.user == Params().user
+
+
+def test_configuration_on_top_of_base_and_unknown_name() -> None:
+    base = from_dict({"chair": {"handrim_radius": 0.25}, "transmission": {"gear": 1.75}})
+    a0 = configuration("A0", base)
+    assert a0.lever.hand == 0.25 and a0.transmission.gear == 1.75
+    with pytest.raises(ParameterError, match="unknown configuration 'D4'.*A0"):
+        configuration("D4")
+    assert set(CONFIGURATIONS) == {"A0", "B1", "B2", "B3", "C1", "C2", "C3"}
+
+
+def test_params_hashable_and_with_gear() -> None:
+    p = configuration("B2")
+    assert hash(p) == hash(configuration("B2")) and p == configuration("B2")
+    q = p.with_gear(2.25)
+    assert q.transmission.gear == 2.25 and q.lever == p.lever and p.transmission.gear == 1.0
+    with pytest.raises(ParameterError, match="transmission.gear"):
+        p.with_gear(0.0)
+
+
+# ---------------------------------------------------------------- files
+
+
+@pytest.mark.parametrize("suffix", [".toml", ".json"])
+@pytest.mark.parametrize("name", ALL_CONFIGS)
+def test_file_round_trip_exact(tmp_path: Path, name: str, suffix: str) -> None:
+    p = configuration(name).with_gear(1.75)
+    path = tmp_path / f"p{suffix}"
+    save_params(p, path)
+    q = load_params(path)
+    assert q == p
+    assert to_json(q) == to_json(p)
+
+
+finite_pos = st.floats(min_value=1e-6, max_value=1e6, allow_nan=False, allow_infinity=False)
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(gear=finite_pos, rr=st.floats(0, 1e3), g=st.floats(0, 30), ay=st.floats(-5, 5),
+       t_act=st.floats(1e-9, 1.0), suffix=st.sampled_from([".toml", ".json"]))
+def test_round_trip_random_values(tmp_path: Path, gear: float, rr: float, g: float, ay: float,
+                                  t_act: float, suffix: str) -> None:
+    """Awkward floats (subnormal-ish, long mantissas, exponents) survive both formats bit-exactly."""
+    p = from_dict({"transmission": {"gear": gear}, "chair": {"rolling_resistance": rr, "axle_y": ay},
+                   "gravity": g, "activation": {"t_act": t_act}})
+    path = tmp_path / f"r{suffix}"
+    save_params(p, path)
+    assert load_params(path) == p
+
+
+def _override_value(key: str, value: Any) -> Any:
+    if isinstance(value, int):
+        return value + 1
+    return value * 1.1 if value != 0 else 0.01
+
+
+def test_every_value_is_overridable(tmp_path: Path) -> None:
+    """Each leaf of the parameter tree, changed alone in a TOML file, arrives in Params."""
+    base = configuration("B2")
+    keys = leaves(to_dict(base))
+    assert len(keys) >= 35
+    for i, (key, value) in enumerate(keys.items()):
+        new = _override_value(key, value)
+        text = to_toml_fragment(key, new)
+        p = load_params(write(tmp_path, text, f"o{i}.toml"), base)
+        got = leaves(to_dict(p))
+        assert got[key] == new, key
+        assert {k: v for k, v in got.items() if k != key} == {k: v for k, v in keys.items() if k != key}
+        pj = load_params(write(tmp_path, json.dumps(nested(key, new)), f"o{i}.json"), base)
+        assert pj == p
+
+
+def to_toml_fragment(key: str, value: Any) -> str:
+    *table, last = key.split(".")
+    head = f"[{'.'.join(table)}]\n" if table else ""
+    return f"{head}{last} = {json.dumps(value)}\n"
+
+
+def test_partial_file_keeps_base(tmp_path: Path) -> None:
+    base = configuration("C3")
+    p = load_params(write(tmp_path, "[lever]\nmass = 1.2\ninertia = 0.2\n"), base)
+    assert p.lever.mass == 1.2 and p.lever.inertia == 0.2 and p.lever.pivot_x == 0.3 and p.lever.hand == 0.6
+    assert p.chair == base.chair
+
+
+@pytest.mark.parametrize(
+    "text, pattern",
+    [
+        ("[chair]\nwheel_radiuss = 0.3\n", r"unknown parameter chair\.wheel_radiuss"),
+        ("colour = 'red'\n", r"unknown parameter colour"),
+        ("[user.upper_arm]\nmass = -1.0\n", r"user\.upper_arm\.mass: must be >= 0"),
+        ("[lever]\nmass = -0.1\n", r"lever\.mass: must be >= 0"),
+        ("[chair]\nwheel_radius = 0.0\n", r"chair\.wheel_radius: must be > 0"),
+        ("[lever]\nhand = 0\n", r"lever\.hand: must be > 0"),
+        ("[chair]\nmass = nan\n", r"chair\.mass: must be finite"),
+        ("gravity = inf\n", r"gravity: must be finite"),
+        ("[chair]\nmass = 1" + "0" * 400 + "\n", r"chair\.mass: must be finite"),
+        ("[chair]\nmass = 'heavy'\n", r"chair\.mass: expected a number"),
+        ("[chair]\nmass = true\n", r"chair\.mass: expected a number"),
+        ("[chair]\nmass = [1, 2]\n", r"chair\.mass: expected a number"),
+        ("chair = 3\n", r"parameter chair: expected a table"),
+        ("[bounds]\nnodes = 2.5\n", r"bounds\.nodes"),
+        ("[bounds]\nelbow_min_deg = 140.0\n", r"bounds\.elbow"),
+        ("[chair]\nwheel_mass = 13.0\n", r"chair\.wheel_mass"),
+        ("[lever]\ninertia = 0.01\n", r"lever\.inertia"),
+        ("[user.forearm]\ncom = 0.5\n", r"user\.forearm\.com"),
+        ("[chair\nmass = 3\n", r"malformed parameter file"),
+        ("mass = = 3\n", r"malformed parameter file"),
+    ],
+)
+def test_bad_toml_rejected_with_key(tmp_path: Path, text: str, pattern: str) -> None:
+    with pytest.raises(ParameterError, match=pattern) as info:
+        load_params(write(tmp_path, text))
+    assert "\n" not in str(info.value)
+
+
+@pytest.mark.parametrize(
+    "text, pattern",
+    [
+        ('{"chair": {"mass": NaN}}', r"chair\.mass: must be finite"),
+        ('{"chair": {"wheel_radius": 0}}', r"chair\.wheel_radius: must be > 0"),
+        ('{"chair": {"foo": 1}}', r"unknown parameter chair\.foo"),
+        ("[1, 2]", r"<root>: expected a table"),
+        ("{bad", r"malformed parameter file"),
+        ("", r"malformed parameter file"),
+    ],
+)
+def test_bad_json_rejected_with_key(tmp_path: Path, text: str, pattern: str) -> None:
+    with pytest.raises(ParameterError, match=pattern):
+        load_params(write(tmp_path, text, "p.json"))
+
+
+def test_unreadable_files(tmp_path: Path) -> None:
+    with pytest.raises(ParameterError, match="cannot read parameter file"):
+        load_params(tmp_path / "missing.toml")
+    with pytest.raises(ParameterError, match="cannot read parameter file"):
+        load_params(tmp_path)
+    (tmp_path / "bin.toml").write_bytes(b"\xff\xfe\x00")
+    with pytest.raises(ParameterError, match="malformed parameter file"):
+        load_params(tmp_path / "bin.toml")
+
+
+def test_direct_construction_is_validated() -> None:
+    p = Params()
+    with pytest.raises(ParameterError, match=r"chair\.wheel_radius"):
+        replace(p, chair=replace(p.chair, wheel_radius=0.0))
+    with pytest.raises(ParameterError, match=r"user\.upper_arm\.mass"):
+        replace(p, user=replace(p.user, upper_arm=replace(p.user.upper_arm, mass=float("nan"))))
