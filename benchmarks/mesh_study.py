@@ -65,7 +65,8 @@ def main() -> None:
              "| max ODE defect | median warm solve [s] |",
              "| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |"]
     for scheme, nodes, sol, warm, defect, size in rows:
-        lines.append(f"| {scheme} | {nodes} | {size} | {sol.objective:.6f} | {100 * (sol.objective / ref - 1):+.3f} % "
+        change = 100 * (sol.objective / ref - 1)
+        lines.append(f"| {scheme} | {nodes} | {size} | {sol.objective:.6f} | {change:+.3f} % "
                      f"| {sol.T1:.4f} | {sol.T1 + sol.T2:.4f} | {defect:.1e} | {warm:.3f} |")
     atomic_write_text(args.output, "\n".join(lines) + "\n")
     print("\n".join(lines))
