@@ -35,14 +35,16 @@ def main() -> None:
     args = ap.parse_args()
     p, ema = configuration(args.config), shipped_surface(args.config)
 
-    builds, first_solver = [], []
+    builds, expressions, warm_builds = [], [], []
     for _ in range(args.repeat):
         t0 = time.perf_counter()
         ocp = LeverOCP(p, ema, args.nodes, args.scheme)
         ocp.solver(False)
-        ocp.solver(True)
         builds.append(time.perf_counter() - t0)
-        first_solver.append(ocp.build_time_s)
+        expressions.append(ocp.build_time_s)
+        t0 = time.perf_counter()
+        ocp.solver(True)
+        warm_builds.append(time.perf_counter() - t0)
 
     colds, cold_iters = [], []
     for _ in range(args.repeat):
@@ -75,8 +77,9 @@ def main() -> None:
 
     print(f"OCP benchmark: {args.config}, scheme {args.scheme}, {args.nodes} points/phase, "
           f"{ocp.layout.size} variables, {ocp._lbg.size} constraints")
-    print(f"build NLP + both IPOPT solvers   median {_median(builds):6.3f} s  (expressions only "
-          f"{_median(first_solver):.3f} s)")
+    print(f"build NLP + IPOPT solver         median {_median(builds):6.3f} s  (expressions "
+          f"{_median(expressions):.3f} s; warm-start solver on top, sharing derivatives, "
+          f"{_median(warm_builds):.3f} s)")
     print(f"cold solve (gear 1.0, 0.1 m/s)   median {_median(colds):6.3f} s  "
           f"({_median(cold_iters):.0f} iterations)")
     print(f"warm solve (gear {args.gear}, +0.1 m/s) median {_median(warms):6.3f} s  "

@@ -93,13 +93,15 @@ class EMASurface:
     def casadi(self) -> ca.Function:
         """CasADi function (gamma, gamma_dot) -> (tau_ago_max, tau_ant_max), built once."""
         grid = [self.gamma.tolist(), self.gamma_dot.tolist()]
-        # CasADi wants the values with the first grid index running fastest.
-        ago = ca.interpolant("tau_ago_max", "bspline", grid, self.tau_ago.ravel(order="F").tolist())
-        ant = ca.interpolant("tau_ant_max", "bspline", grid, self.tau_ant.ravel(order="F").tolist())
-        g, gd = ca.MX.sym("gamma"), ca.MX.sym("gamma_dot")
+        # One interpolant with two outputs (one call node instead of two in the NLP); CasADi
+        # wants the output index fastest, then the first grid index.
+        values = np.stack([self.tau_ago, self.tau_ant]).ravel(order="F")
+        spline = ca.interpolant("tau_max", "bspline", grid, values.tolist())
+        g, gd = ca.SX.sym("gamma"), ca.SX.sym("gamma_dot")
         x = ca.vertcat(ca.fmin(ca.fmax(g, self.gamma[0]), self.gamma[-1]),
                        ca.fmin(ca.fmax(gd, self.gamma_dot[0]), self.gamma_dot[-1]))
-        return ca.Function("ema_tau_max", [g, gd], [ago(x), ant(x)],
+        out = spline(x)
+        return ca.Function("ema_tau_max", [g, gd], [out[0], out[1]],
                            ["gamma", "gamma_dot"], ["tau_ago_max", "tau_ant_max"])
 
     def evaluate(self, gamma, gamma_dot) -> tuple[np.ndarray, np.ndarray]:
