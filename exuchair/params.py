@@ -206,7 +206,7 @@ def configuration(name: str, base: Params | None = None) -> Params:
 
 _MAY_BE_NEGATIVE = {"axle_x", "axle_y", "pivot_x", "pivot_y", "shoulder_min_deg", "com"}
 _MAY_BE_ZERO = {"mass", "inertia", "com", "rolling_resistance", "wheel_mass", "wheel_inertia",
-                "gravity", "pivot_x", "pivot_y", "t_act", "t_deact"}
+                "gravity", "pivot_x", "pivot_y", "t_act", "t_deact", "elbow_min_deg"}
 
 
 def _check_value(key: str, value: Any) -> None:
@@ -258,6 +258,8 @@ def validate(p: Params) -> None:
         raise ParameterError("parameter lever.inertia: below mass * com^2, but it is taken about the pivot")
     for seg in ("upper_arm", "forearm"):
         s = getattr(u, seg)
+        if s.com < 0:
+            raise ParameterError(f"parameter user.{seg}.com: must be >= 0 (measured from the proximal joint)")
         if s.com > s.length:
             raise ParameterError(f"parameter user.{seg}.com: lies beyond the segment length")
 
@@ -278,9 +280,18 @@ def to_json(p: Params) -> str:
 def from_dict(data: dict[str, Any], base: Params | None = None) -> Params:
     """Parameter set from a (possibly partial) nested dict; missing values come from ``base``.
 
-    Unknown keys and non-physical values raise ParameterError naming the key.
+    Unknown keys and non-physical values raise ParameterError naming the key. A new
+    ``user.height`` or ``user.mass`` rescales both arm segments with Winter's proportions;
+    segment values given in ``data`` still override the scaled ones.
     """
-    return _merge(base or Params(), data, "")
+    base = base or Params()
+    user = data.get("user") if isinstance(data, dict) else None
+    if isinstance(user, dict) and {"height", "mass"} & user.keys():
+        height, mass = user.get("height", base.user.height), user.get("mass", base.user.mass)
+        _check_value("user.height", height)
+        _check_value("user.mass", mass)
+        base = replace(base, user=scaled_user(float(height), float(mass)))
+    return _merge(base, data, "")
 
 
 def _merge(obj: Any, data: Any, prefix: str) -> Any:

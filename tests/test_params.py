@@ -166,7 +166,10 @@ def test_every_value_is_overridable(tmp_path: Path) -> None:
         p = load_params(write(tmp_path, text, f"o{i}.toml"), base)
         got = leaves(to_dict(p))
         assert got[key] == new, key
-        assert {k: v for k, v in got.items() if k != key} == {k: v for k, v in keys.items() if k != key}
+        # stature and body mass rescale the arm segments (tested separately); all else stays
+        dependent = key if key not in ("user.height", "user.mass") else "user."
+        assert {k: v for k, v in got.items() if not k.startswith(dependent)} == \
+            {k: v for k, v in keys.items() if not k.startswith(dependent)}
         pj = load_params(write(tmp_path, json.dumps(nested(key, new)), f"o{i}.json"), base)
         assert pj == p
 
@@ -247,3 +250,16 @@ def test_direct_construction_is_validated() -> None:
         replace(p, chair=replace(p.chair, wheel_radius=0.0))
     with pytest.raises(ParameterError, match=r"user\.upper_arm\.mass"):
         replace(p, user=replace(p.user, upper_arm=replace(p.user.upper_arm, mass=float("nan"))))
+
+
+def test_new_stature_rescales_the_arm_segments():
+    from exuchair.params import from_dict
+
+    tall = from_dict({"user": {"height": 1.90, "mass": 90.0}})
+    assert tall.user.upper_arm.length == pytest.approx(0.186 * 1.90)
+    assert tall.user.upper_arm.mass == pytest.approx(2 * 0.028 * 90.0)
+    assert tall.user.trunk_mass == pytest.approx(90.0 * (1 - 2 * 0.028 - 2 * 0.022))
+    # an explicit segment value still wins over the scaled one
+    custom = from_dict({"user": {"height": 1.90, "upper_arm": {"length": 0.33}}})
+    assert custom.user.upper_arm.length == 0.33
+    assert custom.user.forearm.length == pytest.approx(tall.user.forearm.length)

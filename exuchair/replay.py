@@ -1,0 +1,635 @@
+"""Open-loop replay of an optimal cycle in the Exudyn model, and its validation metrics.
+
+``python -m exuchair.replay result.npz [--report DIR] [--cycles N] [--step H] [--json]``
+
+The replay starts from the OCP's initial state (t = 0, propulsion, clutch engaged), integrates
+the activations (Eqs. 12-13) from the stored excitations u(t) (piecewise linear per phase, as
+transcribed; repeated with period t2 for several cycles), applies a * tau_max(gamma, gamma_dot)
+(Eqs. 10-11) to the lever of the redundant-coordinate model (exuchair.exudyn_model) and lets
+the one-way clutch (exuchair.clutch) decide by the physics when it engages and releases.
+Nothing of the OCP's solution other than u(t) and the initial state enters the simulation.
+
+Errors are measured at the OCP's nodes (the replay is interpolated there with cubic Hermite
+splines), so they say how far the optimum is from a trajectory of the multibody model.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+from bisect import bisect_right
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import exudyn as exu
+import numpy as np
+from scipy.interpolate import CubicHermiteSpline
+
+from exuchair.clutch import ClutchEvent, ClutchLogic, OneWayClutch
+from exuchair.ema import EMASurface
+from exuchair.exudyn_model import BODIES, JOINTS, ChairModel, MinimalState
+from exuchair.fileio import FileFormatError, atomic_write_text
+from exuchair.kinematics import KinematicsError
+from exuchair.result import Result
+
+JSON_KEYS = (
+    "gamma_max_err_rad",
+    "gamma_rms_err_rad",
+    "xdot_max_err_mps",
+    "engage_time_s",
+    "release_time_s",
+    "t1_s",
+    "t2_s",
+    "drift_max_m",
+    "periodicity_err",
+    "energy_residual_rel",
+    "wall_time_s",
+    "step_s",
+)
+
+
+@dataclass(frozen=True)
+class SolverOptions:
+    """Time integration (Exudyn's implicit generalized-alpha, index 3): step h [s];
+    spectral radius rho_inf [-] (Exudyn's default 0.9 damps the constraint-force transients
+    after a clutch switch; 1 is the undamped trapezoidal rule); Newton relative tolerance [-].
+    Full Newton: the EMA torque depends on the lever state but is not in Exudyn's Jacobian, and
+    a fresh Jacobian per iteration halves the user-function calls of modified Newton.
+    ``locate`` [-]: an engagement is located to this fraction of h by shortening the step (the
+    lever catches up with a finite relative acceleration, so a late switch is an impact of
+    size O(h)); a release is switched at the step end (the drive torque passes zero there, so
+    a late release costs only O(h^2)). ``dwell`` [steps]: no switch back within this time."""
+
+    step: float = 1e-3
+    spectral_radius: float = 0.9
+    newton_tol: float = 1e-8
+    locate: float = 0.01
+    dwell: float = 2.0
+
+
+# ---------------------------------------------------------------------- activations
+
+
+class Activations:
+    """a_ago(t), a_ant(t) [-] from Eqs. 12-13 driven by the result's excitations.
+
+    The excitations are linear between the OCP's nodes (and may jump at t1 and at each cycle
+    end), so the integration grid is the union of the replay's step times and all node times;
+    each interval is split into ``substeps`` classical Runge-Kutta steps with one-sided values
+    of u at its ends (local error ~ (dt / T_act)^5, below 1e-10 at h = 1e-3). Between substep
+    points the activations are cubic Hermite interpolants with the exact slopes of Eqs. 12-13,
+    so the load user function gets accurate values at any time, also on shortened steps.
+    """
+
+    def __init__(self, r: Result, t_end: float, step: float, substeps: int = 4):
+        act = r.params.activation
+        n = int(round(t_end / step))
+        n_cyc = int(math.ceil(t_end / r.t2 - 1e-12))
+        kinks = np.concatenate([np.unique(r.t) + k * r.t2 for k in range(n_cyc)])
+        grid = np.unique(np.concatenate([np.arange(n + 1) * step, kinks[kinks < t_end]]))
+        t0, t1 = grid[:-1], grid[1:]
+        eps = 1e-11
+        frac = np.arange(2 * substeps + 1) / (2 * substeps)  # stage times within each interval
+        ts = t0[:, None] + frac[None, :] * (t1 - t0)[:, None]
+        ts[:, 0] += eps  # right limit at the start, left limit at the end
+        ts[:, -1] -= eps
+        cyc = np.floor(0.5 * (t0 + t1) / r.t2)
+        ua, un = r.u_at((ts - cyc[:, None] * r.t2).ravel())
+        u = np.stack([ua.reshape(ts.shape), un.reshape(ts.shape)])  # (2, intervals, stages)
+        k = u / act.t_act + (1.0 - u) / act.t_deact  # Eqs. 12-13: a' = k(t) (u - a)
+        ts[:, 0] -= eps
+        ts[:, -1] += eps
+        dt = ((t1 - t0) / substeps).tolist()
+        kl, ul = k.tolist(), u.tolist()
+        y = [float(r.a_ago[0]), float(r.a_ant[0])]
+        T0, H, Y0, Y1, D0, D1 = [], [], [[], []], [[], []], [[], []], [[], []]
+        for i in range(t0.size):
+            h = dt[i]
+            for j in range(0, 2 * substeps, 2):
+                T0.append(ts[i, j])
+                H.append(h)
+                for m in range(2):
+                    K, U = kl[m][i], ul[m][i]
+                    y0 = y[m]
+                    y1 = _rk4(y0, h, K[j], K[j + 1], K[j + 2], U[j], U[j + 1], U[j + 2])
+                    Y0[m].append(y0)
+                    Y1[m].append(y1)
+                    D0[m].append(K[j] * (U[j] - y0))
+                    D1[m].append(K[j + 2] * (U[j + 2] - y1))
+                    y[m] = y1
+        self.t0, self.h = T0, H
+        self.y0, self.y1, self.d0, self.d1 = Y0, Y1, D0, D1
+        self._arr = [np.asarray(v) for v in (T0, H, Y0, Y1, D0, D1)]
+
+    def evaluate(self, t) -> np.ndarray:
+        """Activations at times t [s], shape (2, n)."""
+        T0, H, Y0, Y1, D0, D1 = self._arr
+        t = np.atleast_1d(np.asarray(t, float))
+        i = np.clip(np.searchsorted(T0, t, side="right") - 1, 0, T0.size - 1)
+        s = (t - T0[i]) / H[i]
+        return _hermite01(s, H[i], Y0[:, i], Y1[:, i], D0[:, i], D1[:, i])
+
+    def at(self, t: float) -> tuple[float, float]:
+        """Activations at one time t [s] (scalar, for the load user function)."""
+        i = min(max(bisect_right(self.t0, t) - 1, 0), len(self.t0) - 1)
+        h = self.h[i]
+        s = (t - self.t0[i]) / h
+        return (
+            _hermite01(s, h, self.y0[0][i], self.y1[0][i], self.d0[0][i], self.d1[0][i]),
+            _hermite01(s, h, self.y0[1][i], self.y1[1][i], self.d0[1][i], self.d1[1][i]),
+        )
+
+
+def _hermite01(s, h, y0, y1, d0, d1):
+    """Cubic Hermite interpolation at s in [0, 1] of an interval of length h (floats or arrays)."""
+    s2 = s * s
+    s3 = s2 * s
+    return (
+        (2 * s3 - 3 * s2 + 1) * y0 + (s3 - 2 * s2 + s) * h * d0 + (-2 * s3 + 3 * s2) * y1 + (s3 - s2) * h * d1
+    )
+
+
+def _rk4(y: float, h: float, k0: float, k1: float, k2: float, u0: float, u1: float, u2: float) -> float:
+    """One classical Runge-Kutta step of y' = k(t) (u(t) - y), stage values at t, t + h/2, t + h."""
+    s1 = k0 * (u0 - y)
+    s2 = k1 * (u1 - y - 0.5 * h * s1)
+    s3 = k1 * (u1 - y - 0.5 * h * s2)
+    s4 = k2 * (u2 - y - h * s3)
+    return y + h * (s1 + 2.0 * s2 + 2.0 * s3 + s4) / 6.0
+
+
+# ---------------------------------------------------------------------- fast EMA evaluation
+
+
+class FastSurface:
+    """Pure-Python scalar evaluation of an EMASurface for the load user function.
+
+    CasADi's ``bspline`` interpolant of gridded data is the tensor-product not-a-knot cubic
+    spline, which is unique; scipy's RectBivariateSpline (s = 0) builds the same spline
+    (agreement ~1e-12 N m, see tests). Here it is stored as one bicubic polynomial per grid cell,
+    expanded about the cell centre, and evaluated by Horner's rule with the same clamping to the
+    grid as ``EMASurface.casadi``: ~2 us a call instead of ~12 us for the CasADi function.
+    """
+
+    def __init__(self, ema: EMASurface):
+        from scipy.interpolate import RectBivariateSpline
+
+        g, gd = ema.gamma, ema.gamma_dot
+        self.g, self.gd = g.tolist(), gd.tolist()
+        gm, gdm = 0.5 * (g[:-1] + g[1:]), 0.5 * (gd[:-1] + gd[1:])
+        hg, hgd = np.diff(g), np.diff(gd)
+        self.gm, self.gdm = gm.tolist(), gdm.tolist()
+        self.ig, self.igd = (1.0 / hg).tolist(), (1.0 / hgd).tolist()
+        # Each cell's bicubic in normalized offsets s, t in [-1/2, 1/2] from values on a 4 x 4 grid.
+        d = np.array([-0.5, -1.0 / 6.0, 1.0 / 6.0, 0.5])
+        Ainv = np.linalg.inv(d[:, None] ** np.arange(4)[None, :])
+        X = gm[:, None, None, None] + d[None, :, None, None] * hg[:, None, None, None]
+        Y = gdm[None, None, :, None] + d[None, None, None, :] * hgd[None, None, :, None]
+        X, Y = np.broadcast_arrays(X, Y)  # (cells_g, 4, cells_gd, 4)
+        self.coef = []
+        for tab in (ema.tau_ago, ema.tau_ant):
+            sp = RectBivariateSpline(g, gd, tab, kx=3, ky=3, s=0)
+            V = sp.ev(X.ravel(), Y.ravel()).reshape(X.shape)
+            C = np.einsum("pa,iajb,qb->ijpq", Ainv, V, Ainv)  # (cells_g, cells_gd, 4, 4)
+            self.coef.append(C.tolist())
+
+    def __call__(self, gamma: float, gamma_dot: float) -> tuple[float, float]:
+        """(tau_ago_max, tau_ant_max) [N m] at one point."""
+        g, gd = self.g, self.gd
+        x = min(max(gamma, g[0]), g[-1])
+        y = min(max(gamma_dot, gd[0]), gd[-1])
+        i = min(bisect_right(g, x) - 1, len(g) - 2)
+        j = min(bisect_right(gd, y) - 1, len(gd) - 2)
+        s, t = (x - self.gm[i]) * self.ig[i], (y - self.gdm[j]) * self.igd[j]
+        out = []
+        for c in self.coef:
+            cij = c[i][j]
+            acc = 0.0
+            for row in reversed(cij):
+                acc = acc * s + (row[0] + t * (row[1] + t * (row[2] + t * row[3])))
+            out.append(acc)
+        return out[0], out[1]
+
+
+# ---------------------------------------------------------------------- the replay
+
+
+@dataclass
+class Replay:
+    """Time series of one replay (arrays over the stored steps) and its clutch events."""
+
+    t: np.ndarray
+    q: np.ndarray  # (n, 15) absolute coordinates, order exudyn_model.BODIES
+    qd: np.ndarray
+    gamma: np.ndarray
+    gamma_dot: np.ndarray
+    gamma_ddot: np.ndarray
+    x: np.ndarray
+    x_dot: np.ndarray
+    x_ddot: np.ndarray
+    torque: np.ndarray  # EMA torque on the lever [N m], clockwise positive
+    activations: np.ndarray  # (2, n)
+    forces: dict[str, np.ndarray]  # joint forces [N], (n, 2), chair frame
+    clutch_torque: np.ndarray  # drive torque on the wheel T_w [N m] (0 when free)
+    engaged: np.ndarray  # bool per stored step
+    events: list[ClutchEvent]
+    model: ChairModel
+    wall_time_s: float
+    solve_time_s: float
+    step: float
+    cycles: int
+    extra: dict[str, float] = field(default_factory=dict)
+
+
+def initial_state(r: Result) -> MinimalState:
+    """The OCP's state at t = 0."""
+    return MinimalState(float(r.gamma[0]), float(r.gamma_dot[0]), float(r.x[0]), float(r.x_dot[0]))
+
+
+def replay(r: Result, cycles: int = 1, options: SolverOptions | None = None) -> Replay:
+    """Replay ``cycles`` cycles of the result's excitations open loop in the Exudyn model."""
+    opt = options or SolverOptions()
+    start = time.perf_counter()
+    t_end = cycles * r.t2
+    n_steps = int(math.ceil(t_end / opt.step - 1e-9))
+    t_end = n_steps * opt.step  # integrate over whole steps; metrics interpolate at t2
+    act = Activations(r, t_end, opt.step)
+    ema = FastSurface(r.ema)
+
+    calls = [0]
+
+    def torque(t: float, gamma: float, gamma_dot: float) -> float:
+        calls[0] += 1
+        a_ago, a_ant = act.at(t)
+        ago, ant = ema(gamma, gamma_dot)
+        return a_ago * ago + a_ant * ant  # Eqs. 10-11
+
+    engaged0 = int(r.phase[0]) == 1
+    model = ChairModel(
+        r.params,
+        r.gear,
+        math.radians(r.slope_deg),
+        torque=torque,
+        initial=initial_state(r),
+        clutch_engaged=engaged0,
+        sensors=True,
+    )
+    sensors = model.sensors
+    logic = ClutchLogic(engaged0, locate=opt.locate * opt.step, dwell=opt.dwell * opt.step)
+    clutch = OneWayClutch(model, logic)
+    clutch.install()
+
+    ss = exu.SimulationSettings()
+    ti = ss.timeIntegration
+    ti.numberOfSteps, ti.endTime = n_steps, t_end
+    ti.verboseMode = 0
+    ti.generalizedAlpha.spectralRadius = opt.spectral_radius
+    ti.newton.relativeTolerance = opt.newton_tol
+    ti.newton.useModifiedNewton = False
+    ti.discontinuous.iterationTolerance = 0.5  # the clutch returns 1 after a switch, else 0
+    ti.discontinuous.maxIterations = 4
+    ss.solution.file.write = False
+    ss.solution.sensors.writePeriod = 0.5 * opt.step  # every step
+    solve_start = time.perf_counter()
+    try:
+        ok = model.mbs.SolveDynamic(ss, showHints=False)
+    except Exception as exc:  # Exudyn's SolverError and errors raised inside user functions
+        raise RuntimeError(f"Exudyn time integration failed: {exc}") from None
+    solve_time = time.perf_counter() - solve_start
+    if not ok:
+        raise RuntimeError("Exudyn time integration failed")
+
+    data = {k: model.mbs.GetSensorStoredData(s) for k, s in sensors.items()}
+    t = data["q_chassis"][:, 0]
+    q = np.hstack([data[f"q_{n}"][:, 1:4] for n in BODIES])
+    qd = np.hstack([data[f"qd_{n}"][:, 1:4] for n in BODIES])
+    eng = _engaged_series(t, engaged0, clutch.events)
+    out = Replay(
+        t=t,
+        q=q,
+        qd=qd,
+        gamma=0.5 * np.pi - q[:, 14],
+        gamma_dot=-qd[:, 14],
+        gamma_ddot=-data["qdd_lever"][:, 3],
+        x=q[:, 0],
+        x_dot=qd[:, 0],
+        x_ddot=data["qdd_chassis"][:, 1],
+        torque=np.zeros(t.size),
+        activations=act.evaluate(t),
+        forces={j: data[f"force_{j}"][:, 1:3] for j in JOINTS},
+        clutch_torque=np.where(eng, -data["clutch"][:, 1], 0.0),
+        engaged=eng,
+        events=list(clutch.events),
+        model=model,
+        wall_time_s=0.0,
+        solve_time_s=solve_time,
+        step=opt.step,
+        cycles=cycles,
+    )
+    ago, ant = r.ema.evaluate(out.gamma, out.gamma_dot)
+    out.torque = out.activations[0] * ago + out.activations[1] * ant  # Eqs. 10-11, as in the load
+    out.extra["torque_calls"] = float(calls[0])
+    out.wall_time_s = time.perf_counter() - start
+    return out
+
+
+def _engaged_series(t: np.ndarray, engaged0: bool, events: list[ClutchEvent]) -> np.ndarray:
+    """Clutch state at the stored times: a switch found in the step ending at t_step holds from there."""
+    eng = np.full(t.size, engaged0)
+    for e in sorted(events, key=lambda e: e.t_step):
+        eng[t >= e.t_step - 1e-12] = e.kind == "engage"
+    return eng
+
+
+# ---------------------------------------------------------------------- metrics
+
+
+def _hermite(t, y, yd) -> CubicHermiteSpline:
+    keep = np.concatenate([[True], np.diff(t) > 0])
+    return CubicHermiteSpline(t[keep], y[keep], yd[keep])
+
+
+def metrics(r: Result, rp: Replay) -> dict[str, float | None]:
+    """Validation metrics of one replay against the OCP (see the module docstring).
+
+    Errors over all replayed cycles at the OCP's nodes; engage/release times of the first
+    cycle (release expected at t1, engage at t2); drift = largest position-level constraint
+    violation over every step; periodicity = state at t2 minus initial state (max of |dgamma|
+    [rad], |dgamma_dot| [rad/s], |dx_dot| [m/s]); energy residual = (W_muscle + W_rolling -
+    dT - dV) / W_muscle, power integrated by the trapezoidal rule.
+    """
+    f_g = _hermite(rp.t, rp.gamma, rp.gamma_dot)
+    f_gd = _hermite(rp.t, rp.gamma_dot, rp.gamma_ddot)
+    f_xd = _hermite(rp.t, rp.x_dot, rp.x_ddot)
+    eg, egd, exd = [], [], []
+    for k in range(rp.cycles):
+        tk = r.t + k * r.t2
+        sel = tk <= rp.t[-1] + 1e-12
+        eg.append(f_g(tk[sel]) - r.gamma[sel])
+        egd.append(f_gd(tk[sel]) - r.gamma_dot[sel])
+        exd.append(f_xd(tk[sel]) - r.x_dot[sel])
+    eg, egd, exd = (np.concatenate(v) for v in (eg, egd, exd))
+    first = [e for e in rp.events if e.t_step <= r.t2 + 10 * rp.step]
+    release = next((e.t_est for e in first if e.kind == "release"), None)
+    engage = next((e.t_est for e in rp.events if e.kind == "engage" and e.t_step > (release or 0.0)), None)
+    s0 = initial_state(r)
+    d_gamma = float(f_g(r.t2)) - s0.gamma
+    d_gdot = float(f_gd(r.t2)) - s0.gamma_dot
+    d_xdot = float(f_xd(r.t2)) - s0.x_dot
+    m = rp.model
+    T, V = m.energies(rp.q, rp.qd)
+    p_muscle = rp.torque * rp.gamma_dot
+    p_roll = -m.params.chair.rolling_resistance * rp.x_dot
+    w_muscle = float(np.trapezoid(p_muscle, rp.t))
+    w_roll = float(np.trapezoid(p_roll, rp.t))
+    resid = (w_muscle + w_roll - (T[-1] - T[0]) - (V[-1] - V[0])) / abs(w_muscle)
+    return {
+        "gamma_max_err_rad": float(np.max(np.abs(eg))),
+        "gamma_rms_err_rad": float(np.sqrt(np.mean(eg**2))),
+        "gamma_dot_max_err_radps": float(np.max(np.abs(egd))),
+        "gamma_dot_rms_err_radps": float(np.sqrt(np.mean(egd**2))),
+        "xdot_max_err_mps": float(np.max(np.abs(exd))),
+        "xdot_rms_err_mps": float(np.sqrt(np.mean(exd**2))),
+        "xdot_max_err_rel": float(np.max(np.abs(exd)) / max(abs(r.speed), 1e-12)),
+        "engage_time_s": engage,
+        "release_time_s": release,
+        "t1_s": float(r.t1),
+        "t2_s": float(r.t2),
+        "drift_max_m": float(np.max(m.constraint_violation(rp.q))),
+        "periodicity_err": float(max(abs(d_gamma), abs(d_gdot), abs(d_xdot))),
+        "periodicity_gamma_rad": d_gamma,
+        "periodicity_gamma_dot_radps": d_gdot,
+        "periodicity_xdot_mps": d_xdot,
+        "energy_residual_rel": float(resid),
+        "muscle_work_J": w_muscle,
+        "rolling_work_J": w_roll,
+        "wall_time_s": float(rp.wall_time_s),
+        "solve_time_s": float(rp.solve_time_s),
+        "step_s": float(rp.step),
+        "cycles": rp.cycles,
+        "clutch_events": len(rp.events),
+        "hand_force_max_N": float(np.max(np.linalg.norm(rp.forces["hand"], axis=1))),
+        "shoulder_force_max_N": float(np.max(np.linalg.norm(rp.forces["shoulder"], axis=1))),
+        "elbow_force_max_N": float(np.max(np.linalg.norm(rp.forces["elbow"], axis=1))),
+    }
+
+
+def summary_text(r: Result, m: dict) -> str:
+    """Human-readable validation summary."""
+
+    def fmt(v, unit="s"):
+        return "none" if v is None else f"{v:.4f} {unit}"
+
+    def dt(a, b):
+        return (
+            "" if a is None else f"  (diff {1e3 * (a - b):+.2f} ms = {100 * (a - b) / r.t2:+.2f} % of cycle)"
+        )
+
+    lines = [
+        f"Exudyn replay of {r.config}, gear {r.gear:g}, {r.speed:g} m/s, slope {r.slope_deg:g} deg "
+        f"({m['cycles']} cycle(s), h = {m['step_s']:g} s)",
+        f"  gamma error      max {m['gamma_max_err_rad']:.3e} rad   rms {m['gamma_rms_err_rad']:.3e} rad",
+        f"  gamma_dot error  max {m['gamma_dot_max_err_radps']:.3e} rad/s "
+        f"rms {m['gamma_dot_rms_err_radps']:.3e} rad/s",
+        f"  x_dot error      max {m['xdot_max_err_mps']:.3e} m/s   rms {m['xdot_rms_err_mps']:.3e} m/s"
+        f"   ({100 * m['xdot_max_err_rel']:.3f} % of mean speed)",
+        f"  clutch release   {fmt(m['release_time_s'])}  vs t1 = {r.t1:.4f} s{dt(m['release_time_s'], r.t1)}",
+        f"  clutch engage    {fmt(m['engage_time_s'])}  vs t2 = {r.t2:.4f} s{dt(m['engage_time_s'], r.t2)}",
+        f"  clutch events    {m['clutch_events']} in {m['cycles']} cycle(s) (2 per cycle expected)",
+        f"  constraint drift max {m['drift_max_m']:.3e} m",
+        f"  periodicity      {m['periodicity_err']:.3e}  (dgamma {m['periodicity_gamma_rad']:+.2e} rad, "
+        f"dgamma_dot {m['periodicity_gamma_dot_radps']:+.2e} rad/s, "
+        f"dx_dot {m['periodicity_xdot_mps']:+.2e} m/s)",
+        f"  energy residual  {m['energy_residual_rel']:+.3e} of muscle work {m['muscle_work_J']:.3f} J "
+        f"(rolling {m['rolling_work_J']:.3f} J)",
+        f"  peak forces      hand {m['hand_force_max_N']:.1f} N, elbow {m['elbow_force_max_N']:.1f} N, "
+        f"shoulder {m['shoulder_force_max_N']:.1f} N",
+        f"  wall time        {m['wall_time_s']:.3f} s (Exudyn solve {m['solve_time_s']:.3f} s)",
+    ]
+    return "\n".join(lines)
+
+
+# ---------------------------------------------------------------------- report
+
+
+def write_report(r: Result, rp: Replay, m: dict, out_dir: str | Path, title: str | None = None) -> Path:
+    """Markdown report with PNG overlays (OCP vs Exudyn) and the metric table; returns its path."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    tk = np.concatenate([r.t + k * r.t2 for k in range(rp.cycles)])
+    rep = lambda v: np.tile(v, rp.cycles)  # noqa: E731
+
+    def shade(ax):
+        for k in range(rp.cycles):
+            ax.axvspan(k * r.t2, k * r.t2 + r.t1, color="0.92", lw=0)
+
+    fig, axs = plt.subplots(5, 1, figsize=(7.5, 11), sharex=True)
+    panels = [
+        ("lever angle gamma [deg]", np.degrees(rep(r.gamma)), np.degrees(rp.gamma)),
+        ("lever speed [rad/s]", rep(r.gamma_dot), rp.gamma_dot),
+        ("chair speed [m/s]", rep(r.x_dot), rp.x_dot),
+    ]
+    for ax, (lab, ocp, exu_) in zip(axs, panels, strict=False):
+        shade(ax)
+        ax.plot(tk, ocp, "o", ms=3, color="C0", label="OCP nodes")
+        ax.plot(rp.t, exu_, "-", color="C3", lw=1.2, label="Exudyn replay")
+        ax.set_ylabel(lab)
+    axs[2].plot(
+        rp.t,
+        r.gear * r.params.chair.wheel_radius * rp.gamma_dot,
+        ":",
+        color="C2",
+        lw=1,
+        label="i_r R_w gamma_dot",
+    )
+    axs[0].legend(loc="best", fontsize=8)
+    axs[2].legend(loc="best", fontsize=8)
+    shade(axs[3])
+    axs[3].plot(rp.t, rp.engaged.astype(float), color="k", lw=1.2, label="Exudyn clutch engaged")
+    axs[3].step(
+        tk,
+        (rep(r.phase) == 1).astype(float) * 0.96,
+        where="post",
+        color="C0",
+        lw=1,
+        ls="--",
+        label="OCP propulsion phase",
+    )
+    axs[3].set_ylabel("clutch [1 = engaged]")
+    axs[3].legend(loc="best", fontsize=8)
+    shade(axs[4])
+    axs[4].plot(tk, rep(r.a_ago), "o", ms=3, color="C0", label="OCP a_ago")
+    axs[4].plot(tk, rep(r.a_ant), "s", ms=3, color="C1", label="OCP a_ant")
+    axs[4].plot(rp.t, rp.activations[0], color="C0", lw=1, label="replay a_ago")
+    axs[4].plot(rp.t, rp.activations[1], color="C1", lw=1, label="replay a_ant")
+    axs[4].set_ylabel("activation [-]")
+    axs[4].set_xlabel("time [s] (grey: OCP propulsion phase)")
+    axs[4].legend(loc="best", fontsize=8, ncol=2)
+    fig.tight_layout()
+    fig.savefig(out / "overlay.png", dpi=110)
+    plt.close(fig)
+
+    fig, axs = plt.subplots(3, 1, figsize=(7.5, 7.5), sharex=True)
+    labels = ("hand on lever [N]", "elbow: upper arm\non forearm [N]", "shoulder: trunk\non upper arm [N]")
+    for ax, j, lab in zip(axs, ("hand", "elbow", "shoulder"), labels, strict=True):
+        shade(ax)
+        f = rp.forces[j]
+        ax.plot(rp.t, f[:, 0], label="F_x (forward)")
+        ax.plot(rp.t, f[:, 1], label="F_y (up)")
+        ax.plot(rp.t, np.linalg.norm(f, axis=1), "k", lw=0.8, label="|F|")
+        ax.set_ylabel(lab)
+        ax.legend(loc="best", fontsize=8)
+    axs[-1].set_xlabel("time [s]")
+    fig.tight_layout()
+    fig.savefig(out / "forces.png", dpi=110)
+    plt.close(fig)
+
+    rows = [(k, m[k]) for k in m]
+    table = "\n".join(f"| {k} | {_cell(v)} |" for k, v in rows)
+    title = title or f"Exudyn replay: {r.config}, gear {r.gear:g}, {r.speed:g} m/s, slope {r.slope_deg:g} deg"
+    text = f"""# {title}
+
+OCP status: {r.status}, objective {r.objective:.6g}, t1 = {r.t1:.4f} s, t2 = {r.t2:.4f} s.
+Replay: {rp.cycles} cycle(s) open loop, step h = {rp.step:g} s, clutch decided by the physics.
+
+```
+{summary_text(r, m)}
+```
+
+![OCP vs Exudyn: lever angle and speed, chair speed, clutch state, activations](overlay.png)
+
+Joint forces (beyond the paper): the hand-lever interaction force and the elbow and shoulder
+reaction forces over the cycle, chair frame (x forward, y up), both sides together.
+
+![joint forces](forces.png)
+
+| metric | value |
+| --- | --- |
+{table}
+"""
+    path = out / "REPORT.md"
+    atomic_write_text(path, text)
+    return path
+
+
+def _cell(v) -> str:
+    if v is None:
+        return "none"
+    if isinstance(v, float):
+        return f"{v:.4g}"
+    return str(v)
+
+
+# ---------------------------------------------------------------------- CLI
+
+
+def _positive(kind):
+    def parse(text: str):
+        try:
+            v = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+        if not (v > 0 and math.isfinite(v)):
+            raise argparse.ArgumentTypeError(f"must be positive, got {text!r}")
+        return v
+
+    return parse
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """Command-line interface of the replay."""
+    ap = argparse.ArgumentParser(
+        prog="python -m exuchair.replay",
+        description="Replay an optimal cycle (result.npz) open loop in the Exudyn "
+        "redundant-coordinate model with a one-way clutch and print the "
+        "validation summary.",
+    )
+    ap.add_argument("result", help="result file written by python -m ocp.solve")
+    ap.add_argument("--report", metavar="DIR", help="write DIR/REPORT.md with PNG overlays")
+    ap.add_argument("--cycles", type=_positive(int), default=1, help="number of cycles to replay (default 1)")
+    ap.add_argument("--step", type=_positive(float), default=1e-3, help="time step h [s] (default 1e-3)")
+    ap.add_argument("--json", action="store_true", help="print one JSON object with the key metrics")
+    return ap
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point; returns the exit status (2 on bad input)."""
+    ap = build_parser()
+    args = ap.parse_args(argv)
+    if args.step > 0.05:
+        ap.error(f"--step {args.step} s is too coarse (at most 0.05 s)")
+    try:
+        r = Result.load(args.result)
+    except FileFormatError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    try:
+        rp = replay(r, args.cycles, SolverOptions(step=args.step))
+    except KinematicsError as exc:
+        print(f"error: result file {args.result}: initial state: {exc}", file=sys.stderr)
+        return 2
+    except (RuntimeError, ValueError) as exc:
+        print(f"error: replay failed: {exc}", file=sys.stderr)
+        return 1
+    m = metrics(r, rp)
+    if args.report:
+        write_report(r, rp, m, args.report)
+    if args.json:
+        print(json.dumps({k: m[k] for k in JSON_KEYS}))
+    else:
+        print(summary_text(r, m))
+        if args.report:
+            print(f"report: {Path(args.report) / 'REPORT.md'}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

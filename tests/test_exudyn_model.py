@@ -1,0 +1,153 @@
+"""The Exudyn redundant-coordinate model against the minimal-coordinate equations (Eqs. 4-5).
+
+The consistency test needs no trajectory: at sampled states it projects Exudyn's mass matrix
+and generalized forces onto the OCP's coordinates (exuchair.exudyn_model.project) and compares
+them with exuchair.dynamics, term by term, to 1e-8 relative. Two formulations that share only
+the parameter set and the four-bar closure must agree there.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+
+import exudyn as exu
+import numpy as np
+import pytest
+
+from exuchair.clutch import ClutchLogic
+from exuchair.dynamics import dynamics
+from exuchair.ema import EMASurface
+from exuchair.exudyn_model import BODIES, ChairModel, MinimalState, project
+from exuchair.params import configuration
+from exuchair.replay import FastSurface
+
+REL_TOL = 1e-8
+
+
+def _rel(a, b) -> float:
+    a, b = np.asarray(a, float).ravel(), np.asarray(b, float).ravel()
+    scale = np.max(np.abs(b))
+    return float(np.max(np.abs(a - b)) / scale) if scale > 0 else float(np.max(np.abs(a)))
+
+
+def _states(model: ChairModel, n: int, seed: int):
+    lo, hi = model.fourbar.feasible_interval()
+    rng = np.random.default_rng(seed)
+    for _ in range(n):
+        yield MinimalState(
+            rng.uniform(lo, hi), rng.uniform(-4.0, 4.0), rng.uniform(-2.0, 2.0), rng.uniform(-0.5, 2.0)
+        )
+
+
+@pytest.mark.parametrize(
+    ("config", "gear", "slope_deg"),
+    [("B2", 1.75, 0.0), ("B2", 1.0, 4.0), ("C3", 2.25, 4.0), ("A0", 0.5, 0.0), ("B1", 1.25, -3.0)],
+)
+def test_projected_dynamics_match_minimal_equations(config, gear, slope_deg):
+    p = configuration(config)
+    phi = math.radians(slope_deg)
+    model = ChairModel(p, gear, phi)
+    d = dynamics(p)
+    worst = {}
+    for s in _states(model, 6, seed=sum(map(ord, config))):
+        pt = project(model, s)
+        assert pt.constraint_residual < 1e-14
+        M, C, kg, kF = d.recovery_terms([s.gamma, s.x], [s.gamma_dot, s.x_dot], phi)  # Eq. 5
+        for name, a, b in (("M2", pt.M, M), ("C2", pt.C, C), ("k_g2", pt.k_g, kg), ("k_F2", pt.k_F, kF)):
+            worst[name] = max(worst.get(name, 0.0), _rel(a, b))
+        np.testing.assert_allclose(pt.Q_tau, [1.0, 0.0], atol=1e-14)  # the torque acts on gamma only
+        pt1 = project(model, s, propulsion=True)
+        M1, C1, kg1, kF1 = d.propulsion_terms(s.gamma, s.gamma_dot, gear, phi)  # Eq. 4
+        for name, a, b in (
+            ("M1", pt1.M, M1),
+            ("C1", pt1.C, C1),
+            ("k_g1", pt1.k_g, kg1),
+            ("k_F1", pt1.k_F, kF1),
+        ):
+            worst[name] = max(worst.get(name, 0.0), _rel(a, b))
+    bad = {k: v for k, v in worst.items() if v > REL_TOL}
+    assert not bad, f"Exudyn and exuchair.dynamics disagree: {bad}"
+
+
+def test_projection_detects_a_wrong_parameter():
+    """The test has teeth: a 1 % heavier forearm in Exudyn shows up far above tolerance."""
+    from dataclasses import replace
+
+    p = configuration("B2")
+    u = p.user
+    heavier = replace(p, user=replace(u, forearm=replace(u.forearm, mass=1.01 * u.forearm.mass)))
+    model = ChairModel(heavier, 1.75)
+    s = next(_states(model, 1, seed=3))
+    M = dynamics(p).recovery_terms([s.gamma, s.x], [s.gamma_dot, s.x_dot], 0.0)[0]
+    assert _rel(project(model, s).M, M) > 1e-4
+
+
+def test_full_state_is_consistent_with_every_constraint():
+    p = configuration("C2")
+    model = ChairModel(p, 1.5)
+    for s in _states(model, 5, seed=7):
+        q, qd = model.full_state(s)
+        assert model.constraint_violation(q)[0] < 1e-14
+        # velocity consistency: the violation along q_dot is second order in the step
+        eps = 1e-5
+        assert model.constraint_violation(q + eps * qd)[0] < 1e-8
+        back = model.minimal(q, qd)
+        assert abs(back.gamma - s.gamma) < 1e-14 and abs(back.gamma_dot - s.gamma_dot) < 1e-14
+        assert abs(back.x_dot - s.x_dot) < 1e-15
+
+
+def test_free_system_conserves_energy_without_loads():
+    """No torque, no rolling resistance, level ground, clutch free: T + V stays constant and the
+    constraints do not drift (index-3 generalized-alpha, h = 1e-3)."""
+    p = configuration("B2")
+    s0 = MinimalState(0.6, 1.5, 0.0, 1.0)
+    model = ChairModel(p, 1.75, 0.0, initial=s0, clutch_engaged=False, sensors=True)
+    model.mbs.SetLoadParameter(model.rolling_load, "loadVector", [0.0, 0.0, 0.0])
+    ss = exu.SimulationSettings()
+    ss.timeIntegration.numberOfSteps, ss.timeIntegration.endTime = 500, 0.5
+    ss.timeIntegration.verboseMode = 0
+    ss.timeIntegration.generalizedAlpha.spectralRadius = 1.0
+    ss.solution.file.write = False
+    ss.solution.sensors.writePeriod = 5e-4
+    model.mbs.SolveDynamic(ss)
+    q = np.hstack([model.mbs.GetSensorStoredData(model.sensors[f"q_{n}"])[:, 1:4] for n in BODIES])
+    qd = np.hstack([model.mbs.GetSensorStoredData(model.sensors[f"qd_{n}"])[:, 1:4] for n in BODIES])
+    T, V = model.energies(q, qd)
+    E = T + V
+    assert np.max(np.abs(E - E[0])) / T[0] < 1e-4
+    assert np.max(model.constraint_violation(q)) < 1e-9
+
+
+def test_no_deprecated_exudyn_api():
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", DeprecationWarning)
+        model = ChairModel(configuration("B2"), 1.75, sensors=True)
+        project(model, MinimalState(0.6, 1.0, 0.0, 1.0))
+    assert not exu.sys.get("deprecationUse")
+
+
+def test_clutch_rules():
+    logic = ClutchLogic(engaged=False)
+    assert not logic.should_engage(-1e-3)  # lever slower than the wheel: stays free
+    assert logic.should_engage(1e-6)  # caught up
+    assert not logic.should_release(-5.0)  # free clutch never releases
+    logic.engaged = True
+    assert not logic.should_engage(1.0)
+    assert not logic.should_release(3.0)  # pushing the wheel forward
+    assert logic.should_release(-1e-6)  # would have to brake the wheel
+
+
+def test_fast_surface_equals_casadi_bspline():
+    rng = np.random.default_rng(11)
+    g = np.linspace(0.1, 1.2, 35)
+    gd = np.linspace(-5 * np.pi / 3, 5 * np.pi / 3, 49)
+    tab = rng.uniform(0.0, 80.0, (35, 49))
+    ema = EMASurface(g, gd, tab, -0.5 * tab[::-1])
+    fast = FastSurface(ema)
+    pg = rng.uniform(0.0, 1.3, 400)  # includes points outside the grid (clamped)
+    pgd = rng.uniform(-6.5, 6.5, 400)
+    ago, ant = ema.evaluate(pg, pgd)
+    got = np.array([fast(a, b) for a, b in zip(pg, pgd, strict=True)])
+    assert np.max(np.abs(got[:, 0] - ago)) < 1e-9 * 80
+    assert np.max(np.abs(got[:, 1] - ant)) < 1e-9 * 80

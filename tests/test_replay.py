@@ -1,0 +1,207 @@
+"""Open-loop Exudyn replay of a reference cycle, its metrics and its command line.
+
+The reference cycles come from validation.metrics.forward_result: the minimal-coordinate model
+with the same clutch physics, integrated to 1e-11, so every deviation measured here is the
+Exudyn model's (discretization, switching), not an optimizer's.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import zipfile
+
+import numpy as np
+import pytest
+
+from exuchair.replay import JSON_KEYS, Activations, SolverOptions, main, metrics, replay
+from exuchair.result import Result
+from validation.metrics import check, event_errors, forward_result
+
+
+@pytest.fixture(scope="module")
+def level() -> Result:
+    return forward_result("B2", 1.75, 0.0, speed0=1.0)
+
+
+@pytest.fixture(scope="module")
+def slope() -> Result:
+    return forward_result("B2", 1.0, 4.0, speed0=0.5)
+
+
+@pytest.fixture(scope="module")
+def level_file(level, tmp_path_factory):
+    path = tmp_path_factory.mktemp("replay") / "result.npz"
+    level.save(path)
+    return path
+
+
+@pytest.fixture(scope="module")
+def level_metrics(level):
+    return metrics(level, replay(level))
+
+
+def test_reference_cycle_is_a_real_two_phase_cycle(level):
+    assert 0.1 < level.t1 < level.t2 < 2.0
+    assert np.all(level.gamma_dot[level.phase == 1] > 0)  # propulsion pushes forward
+    i_r_Rw = level.gear * level.params.chair.wheel_radius
+    prop = level.phase == 1
+    np.testing.assert_allclose(level.x_dot[prop], i_r_Rw * level.gamma_dot[prop], atol=1e-9)  # Eq. 1
+    rec = level.phase == 2
+    assert np.all(i_r_Rw * level.gamma_dot[rec][1:-1] <= level.x_dot[rec][1:-1])  # ratchet free (Eq. 16)
+
+
+def test_replay_reproduces_the_reference_cycle(level, level_metrics):
+    m = level_metrics
+    assert m["gamma_max_err_rad"] < 5e-5
+    assert m["xdot_max_err_rel"] < 1e-3
+    assert m["drift_max_m"] < 1e-9
+    assert abs(m["energy_residual_rel"]) < 1e-4
+    rel, eng = event_errors(m)
+    assert rel < 2e-3 and eng < 2e-3  # the clutch finds t1 and t2 by itself
+    assert check(m) == []
+    # the reference cycle is not periodic; the metric must see that
+    assert m["periodicity_err"] > 1e-3
+
+
+def test_replay_on_a_slope(slope):
+    m = metrics(slope, replay(slope))
+    assert check(m) == []
+    assert m["gamma_max_err_rad"] < 5e-5
+    # on the slope the muscles also lift the chair: work exceeds the rolling losses
+    assert m["muscle_work_J"] > -m["rolling_work_J"] + 0.1
+
+
+def test_gamma_error_converges_second_order(level):
+    e1 = metrics(level, replay(level, 1, SolverOptions(step=1e-3)))["gamma_max_err_rad"]
+    e2 = metrics(level, replay(level, 1, SolverOptions(step=5e-4)))["gamma_max_err_rad"]
+    assert 3.0 < e1 / e2 < 6.0
+
+
+def test_activations_follow_eqs_12_13(level):
+    act = Activations(level, level.t2, 1e-3)
+    a = act.evaluate(level.t[1:-1])
+    # the reference integrated Eqs. 12-13 with the same excitations to 1e-11
+    assert np.max(np.abs(a[0] - level.a_ago[1:-1])) < 1e-8
+    assert np.max(np.abs(a[1] - level.a_ant[1:-1])) < 1e-8
+
+
+def test_joint_forces_balance_the_hand(level):
+    rp = replay(level)
+    # the forearm's equation: hand force on the lever (reaction on the forearm) and elbow force
+    # keep the forearm's CoM acceleration m a = F_elbow - F_hand + m g
+    m_fa = rp.model.body["forearm"].mass
+    i = 4 * 3 - 3  # forearm x coordinate
+    acc = np.gradient(rp.qd[:, i : i + 2], rp.t, axis=0)
+    g = rp.model.gravity_vector
+    resid = m_fa * acc - (rp.forces["elbow"] - rp.forces["hand"] + m_fa * g)
+    k = slice(5, -5)
+    assert np.max(np.abs(resid[k])) < 0.05 * np.max(np.abs(rp.forces["hand"]))
+
+
+def test_cli_json_keys_and_report(level_file, tmp_path, capsys):
+    assert main([str(level_file), "--json", "--report", str(tmp_path / "rep")]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert tuple(out) == JSON_KEYS
+    assert out["step_s"] == 1e-3 and out["gamma_max_err_rad"] < 5e-5
+    text = (tmp_path / "rep" / "REPORT.md").read_text()
+    assert "overlay.png" in text and "forces.png" in text
+    for png in ("overlay.png", "forces.png"):
+        assert (tmp_path / "rep" / png).read_bytes()[:4] == b"\x89PNG"
+
+
+def test_cli_two_cycles(level_file, capsys):
+    assert main([str(level_file), "--cycles", "2", "--step", "2e-3"]) == 0
+    assert "2 cycle(s)" in capsys.readouterr().out
+
+
+def _bad_files(tmp_path, good):
+    raw = good.read_bytes()
+    (tmp_path / "truncated.npz").write_bytes(raw[: len(raw) // 2])
+    (tmp_path / "garbage.npz").write_bytes(np.random.default_rng(0).bytes(2000))
+    np.savez(tmp_path / "schema.npz", t=np.arange(3.0))
+    with np.load(good) as d:
+        data = {k: d[k] for k in d.files}
+    data["schema_version"] = np.array(99)
+    np.savez(tmp_path / "version.npz", **data)
+    data["schema_version"] = np.array(1)
+    data["gamma"] = data["gamma"][:-1]
+    np.savez(tmp_path / "shape.npz", **data)
+    with zipfile.ZipFile(tmp_path / "corrupt.npz", "w") as z:
+        z.writestr("t.npy", b"\x93NUMPY garbage")
+    return [
+        "truncated.npz",
+        "garbage.npz",
+        "schema.npz",
+        "version.npz",
+        "shape.npz",
+        "corrupt.npz",
+        "missing.npz",
+    ]
+
+
+def test_cli_bad_input_exits_2_with_one_line(level_file, tmp_path, capsys):
+    for name in _bad_files(tmp_path, level_file):
+        assert main([str(tmp_path / name)]) == 2, name
+        err = capsys.readouterr().err.strip()
+        assert err.startswith("error:") and "\n" not in err and "Traceback" not in err, (name, err)
+
+
+@pytest.mark.parametrize("args", [["--step", "-1"], ["--cycles", "0"], ["--step", "abc"]])
+def test_cli_bad_options_exit_2(level_file, args, capsys):
+    with pytest.raises(SystemExit) as exc:
+        main([str(level_file), *args])
+    assert exc.value.code == 2
+
+
+def test_cli_help(capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["--help"])
+    assert exc.value.code == 0
+    assert "--report" in capsys.readouterr().out
+
+
+@pytest.mark.slow
+def test_replay_wall_time_of_one_second_cycle():
+    """Issue 4 target: one 1 s cycle at h = 1e-3 in <= 0.2 s (machine-dependent, hence slow-marked)."""
+    r = forward_result("B2", 1.75, 0.0, speed0=1.0)
+    cycles = math.ceil(1.0 / r.t2)
+    best = min(replay(r, cycles).solve_time_s / (cycles * r.t2) for _ in range(3))
+    assert best <= 0.2
+
+
+def test_validation_report_on_given_results(level_file, tmp_path):
+    from validation.report import main as report_main
+
+    out = tmp_path / "val"
+    assert report_main(["--out", str(out), "--results", str(level_file), "--steps", "2e-3,1e-3"]) == 0
+    text = (out / "REPORT.md").read_text()
+    assert "All thresholds met." in text and "h = 0.001 s" in text
+    assert (out / level_file.stem / "overlay.png").is_file()
+
+
+def test_validation_ci_case(tmp_path, capsys):
+    """The CI check on the committed B2 level case (skipped when the case file is absent)."""
+    from pathlib import Path
+
+    from validation.report import CASES
+    from validation.report import main as report_main
+
+    committed = CASES[0].file(Path(__file__).resolve().parents[1] / "results" / "validation", 51)
+    if not committed.is_file():
+        pytest.skip("no committed validation case")
+    target = CASES[0].file(tmp_path, 51)
+    target.parent.mkdir(parents=True)
+    target.write_bytes(committed.read_bytes())
+    assert report_main(["--ci", "--out", str(tmp_path)]) == 0
+    assert "THRESHOLD VIOLATED" not in capsys.readouterr().out
+
+
+def test_validation_report_bad_result_exits_2(tmp_path, capsys):
+    from validation.report import main as report_main
+
+    bad = tmp_path / "bad.npz"
+    bad.write_bytes(b"not a zip")
+    assert report_main(["--out", str(tmp_path / "o"), "--results", str(bad)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("error:") and "\n" not in err
