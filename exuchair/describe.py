@@ -12,29 +12,19 @@ module of the foundation that prints.
 
 from __future__ import annotations
 
-import argparse
 import sys
 from collections.abc import Sequence
-from typing import NoReturn
 
 import numpy as np
 
-from exuchair.fileio import FileFormatError
-from exuchair.kinematics import KinematicsError
-from exuchair.params import CONFIGURATIONS, ParameterError, Params, configuration, load_params
+from exuchair.cli import Parser, UsageError, run
+from exuchair.params import CONFIGURATIONS, Params, case_params
 
-EXIT_BAD_INPUT = 2
-
-
-class _Parser(argparse.ArgumentParser):
-    """argparse with one-line errors (no usage block) and exit status 2."""
-
-    def error(self, message: str) -> NoReturn:
-        self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message}\n")
+PROG = "python -m exuchair.describe"
 
 
-def _parser() -> argparse.ArgumentParser:
-    ap = _Parser(prog="python -m exuchair.describe",
+def _parser() -> Parser:
+    ap = Parser(prog=PROG,
                  description="Print four-bar angles, mass matrices and the gravity torque on the lever "
                              "over a configuration's feasible lever range.")
     ap.add_argument("--config", default="B2", help=f"configuration, one of {', '.join(CONFIGURATIONS)} "
@@ -52,9 +42,7 @@ def build_params(config: str, params_file: str | None, gear: float | None) -> Pa
     """Parameter set of ``config``, then the optional file over it (the file wins, so it can
     change even the configuration's pivot, hand distance or lever mass), then ``gear``.
     Raises ParameterError."""
-    p = configuration(config)
-    if params_file:
-        p = load_params(params_file, base=p)
+    p = case_params(config, params_file)
     return p.with_gear(gear) if gear is not None else p
 
 
@@ -90,15 +78,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap = _parser()
     args = ap.parse_args(argv)
     if args.config not in CONFIGURATIONS:
-        ap.error(f"unknown configuration {args.config!r}; choose one of {', '.join(CONFIGURATIONS)}")
+        raise UsageError(f"unknown configuration {args.config!r}; choose one of {', '.join(CONFIGURATIONS)}")
     if args.points < 2:
-        ap.error(f"--points must be at least 2, got {args.points}")
-    try:
-        p = build_params(args.config, args.params, args.gear)
-        (lo, hi), rows, m2_rows = table(p, args.points)
-    except (ParameterError, KinematicsError, FileFormatError) as exc:
-        print(f"{ap.prog}: error: {exc}", file=sys.stderr)
-        return EXIT_BAD_INPUT
+        raise UsageError(f"--points must be at least 2, got {args.points}")
+    p = build_params(args.config, args.params, args.gear)
+    (lo, hi), rows, m2_rows = table(p, args.points)
     lv, c = p.lever, p.chair
     print(f"configuration {args.config}: pivot L_ax = {lv.pivot_x:.3f} m forward of the axle, hand L = "
           f"{lv.hand:.3f} m, lever {lv.mass:.2f} kg / {lv.inertia:.3f} kg m^2 (about the pivot), "
@@ -112,4 +96,4 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(run(main, prog=PROG))

@@ -202,6 +202,15 @@ def configuration(name: str, base: Params | None = None) -> Params:
     return replace(base, lever=lever)
 
 
+def case_params(config: str, params_file: str | Path | None = None) -> Params:
+    """A configuration's parameters with an optional parameter file applied over them.
+
+    The file wins, so it can change even the configuration's pivot, hand distance or lever mass.
+    """
+    p = configuration(config)
+    return load_params(params_file, base=p) if params_file else p
+
+
 # ---------------------------------------------------------------- validation
 
 _MAY_BE_NEGATIVE = {"axle_x", "axle_y", "pivot_x", "pivot_y", "shoulder_min_deg", "com"}

@@ -28,6 +28,7 @@ import exudyn as exu
 import numpy as np
 from scipy.interpolate import CubicHermiteSpline
 
+from exuchair.cli import Parser
 from exuchair.clutch import ClutchEvent, ClutchLogic, OneWayClutch
 from exuchair.ema import EMASurface
 from exuchair.exudyn_model import BODIES, JOINTS, ChairModel, MinimalState
@@ -586,7 +587,7 @@ def _positive(kind):
 
 def build_parser() -> argparse.ArgumentParser:
     """Command-line interface of the replay."""
-    ap = argparse.ArgumentParser(
+    ap = Parser(
         prog="python -m exuchair.replay",
         description="Replay an optimal cycle (result.npz) open loop in the Exudyn "
         "redundant-coordinate model with a one-way clutch and print the "

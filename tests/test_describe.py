@@ -9,7 +9,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from exuchair.describe import main
+from exuchair.cli import run as run_command
+from exuchair.describe import PROG, main
 from exuchair.dynamics import dynamics
 from exuchair.kinematics import fourbar
 from exuchair.params import configuration
@@ -17,7 +18,7 @@ from exuchair.params import configuration
 
 def run(capsys: pytest.CaptureFixture[str], *argv: str) -> tuple[int, str, str]:
     try:
-        code = main(list(argv))
+        code = run_command(main, list(argv), prog=PROG)
     except SystemExit as exc:  # argparse --help / usage errors
         code = int(exc.code or 0)
     out, err = capsys.readouterr()

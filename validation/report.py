@@ -22,6 +22,7 @@ import sys
 from dataclasses import dataclass
 from pathlib import Path
 
+from exuchair.cli import Parser
 from exuchair.fileio import FileFormatError, atomic_write_text
 from exuchair.replay import SolverOptions, metrics, replay, summary_text, write_report
 from exuchair.result import Result
@@ -254,7 +255,7 @@ def _parse_list(kind, text: str) -> list:
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point; exit status 2 on bad input, 1 when a threshold is violated."""
-    ap = argparse.ArgumentParser(
+    ap = Parser(
         prog="python -m validation.report",
         description="Replay optimal cycles in the Exudyn model and write the validation "
         "report (REPORT.md with error tables and PNG overlays).",
