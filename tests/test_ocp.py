@@ -122,6 +122,6 @@ def test_continuation_steps_follow_the_paper():
     level = chain(1.0, 0.0)
     assert [s.speed for s in level] == pytest.approx([0.1 * k for k in range(1, 11)])
     slope = chain(0.5, 4.0)
-    assert [(s.speed, s.slope_deg) for s in slope[5:]] == pytest.approx(
-        [(0.1, 1), (0.2, 1), (0.3, 1), (0.4, 1), (0.5, 1), (0.5, 2), (0.5, 3), (0.5, 4)])
+    assert [s.speed for s in slope[5:]] == pytest.approx([0.1, 0.2, 0.3, 0.4, 0.5, 0.5, 0.5, 0.5])
+    assert [s.slope_deg for s in slope[5:]] == pytest.approx([1, 1, 1, 1, 1, 2, 3, 4])
     assert slope_steps(0.3, 1.0)[-1].speed == pytest.approx(0.3)
