@@ -1,0 +1,74 @@
+"""Advanced: build Equivalent Muscle Actuator (EMA) surfaces from your own OpenSim model.
+
+    python examples/03_ema_from_osim.py [MODEL.osim SHOULDER_COORD ELBOW_COORD]      (after pip install -e .)
+
+An EMA turns a musculoskeletal arm into two torque surfaces on the lever (paper Eqs. 6-9):
+for every lever angle gamma and speed gamma_dot, the four-bar gives the shoulder and elbow
+angles and speeds; OpenSim gives each muscle's maximal force and moment arms there; the lever
+moment arm lambda_i = r_shoulder dalpha/dgamma + r_elbow dbeta/dgamma (Eq. 7) sorts the muscles
+into agonists (tau_ago >= 0, Eq. 8) and antagonists (tau_ant <= 0, Eq. 9).
+
+Your model needs a shoulder-flexion and an elbow-flexion coordinate; pass their names. Without
+arguments the shipped model ``exuchair/data/upper_limb.osim`` is used (coordinates
+``shoulder_flexion``, ``elbow_flexion``). Needs the ``opensim`` extra (``pip install -e
+".[opensim]"``). OpenSim runs in a worker process: the opensim wheel bundles CasADi 3.7, which
+cannot share a process with the CasADi 3.8 of the four-bar and the OCP.
+
+To keep the example quick it uses a coarse 9 x 9 grid instead of the paper's 35 x 49 and checks
+it against the shipped surface (built from the shipped model on the full grid): both come from
+the same muscles, so they agree up to the full surface's interpolation. A surface file written
+here is accepted by every ``--ema`` option, e.g.
+``python -m ocp.solve --config B2 --gear 1.75 --speed 1.0 --ema my_ema_B2.npz -o result.npz``.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from exuchair.ema import EMASurface, shipped_surface
+from exuchair.ema_build import DEFAULT_MODEL, ELBOW, SHOULDER, build
+
+
+def main(model: str | Path = DEFAULT_MODEL, shoulder: str = SHOULDER, elbow: str = ELBOW, config: str = "B2",
+         points: int = 9, output: str | Path | None = None) -> dict[str, float]:
+    """Build the EMA surfaces of ``config`` from ``model`` on a ``points`` x ``points`` grid,
+    optionally save them (SPEC .npz), and compare them with the shipped surface."""
+    b = build(config, model, shoulder, elbow, n_gamma=points, n_gamma_dot=points)
+    surface = b.surface()
+    if output is not None:
+        surface.save(output)
+        print(f"wrote {output}")
+
+    # Which muscle units push the lever forward? lambda_i > 0 (Eq. 7) in the middle of the stroke.
+    mid = points // 2
+    lam = b.lam[mid]
+    order = np.argsort(-lam)
+    print(f"{config}, gamma = {np.degrees(b.gamma[mid]):.1f} deg: lever moment arms lambda_i [m/rad]")
+    for i in order:
+        role = "agonist" if lam[i] > 0 else "antagonist"
+        print(f"  {b.muscles.muscles[i]:>9} {lam[i]:+.4f}  {role}")
+
+    # Isometric capacity (gamma_dot = 0) along the stroke, and the agreement with the shipped surface.
+    j0 = int(np.argmin(np.abs(b.gamma_dot)))
+    ref_ago, ref_ant = shipped_surface(config).evaluate(*np.meshgrid(b.gamma, b.gamma_dot, indexing="ij"))
+    print(f"{'gamma [deg]':>12} {'tau_ago [N m]':>14} {'tau_ant [N m]':>14}  (gamma_dot = 0)")
+    for k in range(points):
+        print(f"{np.degrees(b.gamma[k]):12.1f} {b.tau_ago[k, j0]:14.1f} {b.tau_ant[k, j0]:14.1f}")
+    scale = max(np.abs(ref_ago).max(), np.abs(ref_ant).max())
+    diff = max(np.abs(b.tau_ago - ref_ago).max(), np.abs(b.tau_ant - ref_ant).max()) / scale
+    agonists = int(np.sum(lam > 0))
+    print(f"{agonists} of {lam.size} units are agonists here; largest difference from the shipped "
+          f"surface: {100 * diff:.2f} % of its peak torque")
+    return {"max_rel_diff": float(diff), "agonists_mid": agonists, "units": int(lam.size),
+            "tau_ago_iso_mid": float(b.tau_ago[mid, j0]), "tau_ant_iso_mid": float(b.tau_ant[mid, j0]),
+            "surface_ok": isinstance(surface, EMASurface)}
+
+
+if __name__ == "__main__":
+    if len(sys.argv) == 4:
+        main(sys.argv[1], sys.argv[2], sys.argv[3])
+    else:
+        main()

@@ -1,0 +1,295 @@
+"""Teaching demos of the four-bar + ratchet mechanism.
+
+    python -m exuchair.demo [--config B2] [--gear 1.75] [--speed 1.0] [--slope 0] [--from RESULT]
+                            [--cycles N] [--fps N] [-o FILE.gif|FILE.mp4]
+    python -m exuchair.demo fourbar [--config B2] [--params FILE] [--poses N] [-o PNG] [--interactive]
+
+The first form animates cycles of an Exudyn simulation: the optimal excitations of a result file
+replayed open loop in the redundant-coordinate model (exuchair.replay), the one-way clutch
+decided by the physics. Without ``--from`` it uses the shipped result of the case when one is
+committed (``results/ocp/result_<config>_<gear>_<speed>.npz``, level ground), else it solves
+the case with ``python -m ocp.solve`` in a subprocess (about 5-10 s; exuchair never imports ocp).
+GIF through Pillow (default); MP4 when ffmpeg is found. Rendering is headless (matplotlib Agg).
+
+The second form draws the closed chain at several lever angles beside alpha(gamma), beta(gamma)
+and the mechanical gains d alpha/d gamma, d beta/d gamma (static PNG), or with ``--interactive``
+opens a window with a gamma slider (needs a display).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+from exuchair.cli import Parser, UsageError, run
+from exuchair.params import CONFIGURATIONS, case_params
+
+if TYPE_CHECKING:
+    from exuchair.result import Result
+
+PROG = "python -m exuchair.demo"
+ROOT = Path(__file__).resolve().parents[1]
+SHIPPED_DIR = ROOT / "results" / "ocp"
+MAX_CYCLES = 20
+MIN_DURATION = 2.5  # s, the default number of cycles gives at least this much animation
+FPS_RANGE = (5.0, 60.0)
+
+
+def _number(kind, what: str, lo: float, hi: float):
+    def parse(text: str):
+        try:
+            v = kind(text)
+        except ValueError:
+            raise UsageError(f"{what} must be a number, got {text!r}") from None
+        if not (math.isfinite(v) and lo <= v <= hi):
+            raise UsageError(f"{what} must be in [{lo:g}, {hi:g}], got {text}")
+        return v
+
+    return parse
+
+
+def animation_parser() -> Parser:
+    """Command line of the animation (the default form)."""
+    ap = Parser(
+        prog=PROG,
+        usage=f"{PROG} [fourbar] [options]  (see '{PROG} fourbar --help' for the four-bar explainer)",
+        description="Animate propulsion cycles of an Exudyn replay of an optimal cycle: chair, wheel, "
+        "lever, upper arm, forearm, joints, clutch state by colour, and a live strip of the lever speed "
+        "x i_r against the wheel speed. Subcommand 'fourbar' (first argument) draws the four-bar "
+        "explainer instead.",
+    )
+    ap.add_argument("subcommand", nargs="?", metavar="fourbar", help="draw the four-bar explainer instead")
+    ap.add_argument("--config", default="B2", help=f"configuration, one of {', '.join(CONFIGURATIONS)} "
+                                                   "(default B2)")
+    ap.add_argument("--gear", type=_number(float, "--gear", 0.1, 10.0), default=1.75,
+                    help="gear ratio i_r (default 1.75)")
+    ap.add_argument("--speed", type=_number(float, "--speed", 0.05, 3.0), default=1.0,
+                    help="mean speed [m/s] (default 1.0)")
+    ap.add_argument("--slope", type=_number(float, "--slope", -20.0, 20.0), default=0.0,
+                    help="slope [deg], > 0 uphill (default 0)")
+    ap.add_argument("--params", metavar="FILE", help="parameter file (TOML/JSON) passed to ocp.solve")
+    ap.add_argument("--from", dest="result", metavar="RESULT",
+                    help="result file to animate (then --config/--gear/--speed/--slope are ignored)")
+    ap.add_argument("--cycles", type=_number(int, "--cycles", 1, MAX_CYCLES), default=None,
+                    help=f"cycles to animate (default: enough for >= {MIN_DURATION:g} s, at least 2)")
+    ap.add_argument("--fps", type=_number(float, "--fps", *FPS_RANGE), default=25.0,
+                    help="frames per second (default 25; a GIF stores delays in 10 ms steps)")
+    ap.add_argument("-o", "--output", default="demo.gif", help="FILE.gif or FILE.mp4 (default demo.gif)")
+    return ap
+
+
+def fourbar_parser() -> Parser:
+    """Command line of the four-bar explainer."""
+    ap = Parser(prog=f"{PROG} fourbar",
+                description="Draw the closed chain (shoulder, elbow, hand, lever pivot) at several lever "
+                            "angles beside alpha(gamma), beta(gamma) and the gains dalpha/dgamma, "
+                            "dbeta/dgamma.")
+    ap.add_argument("--config", default="B2", help=f"configuration, one of {', '.join(CONFIGURATIONS)} "
+                                                   "(default B2)")
+    ap.add_argument("--params", metavar="FILE", help="parameter file (TOML/JSON) over the configuration")
+    ap.add_argument("--poses", type=_number(int, "--poses", 2, 12), default=5,
+                    help="number of drawn lever angles (default 5)")
+    ap.add_argument("-o", "--output", default="fourbar.png", help="PNG file (default fourbar.png)")
+    ap.add_argument("--interactive", action="store_true",
+                    help="open a window with a gamma slider instead (needs a display)")
+    return ap
+
+
+# ---------------------------------------------------------------------- where the result comes from
+
+
+def _check_config(name: str) -> None:
+    if name not in CONFIGURATIONS:
+        raise UsageError(f"unknown configuration {name!r}; choose one of {', '.join(CONFIGURATIONS)}")
+
+
+def shipped_result(config: str, gear: float, speed: float, slope: float) -> Path | None:
+    """The committed result of a level-ground case, if there is one."""
+    if slope != 0.0:
+        return None
+    for path in sorted(SHIPPED_DIR.glob(f"result_{config}_*_*.npz")):
+        try:
+            g, v = (float(s) for s in path.stem.split("_")[2:4])
+        except ValueError:
+            continue
+        if abs(g - gear) < 1e-9 and abs(v - speed) < 1e-9:
+            return path
+    return None
+
+
+def solve_case(config: str, gear: float, speed: float, slope: float, params: str | None, out: Path) -> None:
+    """Solve the case with ``python -m ocp.solve`` in a subprocess, writing ``out``.
+
+    Bad input raises UsageError; a case that does not converge raises RuntimeError."""
+    cmd = [sys.executable, "-m", "ocp.solve", "--config", config, "--gear", f"{gear:g}", "--speed",
+           f"{speed:g}", "--slope", f"{slope:g}", "--quiet", "-o", str(out)]
+    if params:
+        cmd += ["--params", str(Path(params).resolve())]
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join([str(ROOT)] + ([env["PYTHONPATH"]] if env.get("PYTHONPATH") else []))
+    proc = subprocess.run(cmd, capture_output=True, text=True, env=env)
+    if proc.returncode != 0:
+        lines = [ln for ln in proc.stderr.strip().splitlines() if ln.strip()]
+        msg = lines[-1].split("error: ", 1)[-1] if lines else f"exit status {proc.returncode}"
+        if proc.returncode == 2:
+            raise UsageError(msg)
+        raise RuntimeError(f"ocp.solve: {msg}")
+
+
+def load_or_solve(args) -> tuple[Result, str]:
+    """The Result to animate and a label saying where it came from."""
+    from exuchair.result import Result
+
+    if args.result:
+        return Result.load(args.result), Path(args.result).name
+    path = None if args.params else shipped_result(args.config, args.gear, args.speed, args.slope)
+    if path is not None:
+        return Result.load(path), f"shipped {path.name}"
+    print(f"{PROG}: solving {args.config}, gear {args.gear:g}, {args.speed:g} m/s, slope {args.slope:g} deg "
+          "with ocp.solve (about 5-10 s) ...", file=sys.stderr)
+    with tempfile.TemporaryDirectory(prefix="exuchair-demo-") as tmp:
+        out = Path(tmp) / "result.npz"
+        solve_case(args.config, args.gear, args.speed, args.slope, args.params, out)
+        return Result.load(out), "solved by ocp.solve"
+
+
+# ---------------------------------------------------------------------- the two commands
+
+
+def default_cycles(t2: float) -> int:
+    """Cycles that give at least MIN_DURATION seconds of animation, at least 2 (t2 [s])."""
+    return int(min(MAX_CYCLES, max(2, math.ceil(MIN_DURATION / t2 - 1e-9))))
+
+
+def make_animation(r: Result, cycles: int, fps: float, output: str | Path, source: str = "",
+                   mp4_ffmpeg: str | None = None) -> dict:
+    """Replay ``cycles`` cycles of result ``r`` in Exudyn and write the animation; returns facts
+    (frames, fps, duration [s], bytes, clutch events, timings [s])."""
+    from exuchair import animation as an
+    from exuchair.replay import replay
+
+    t0 = time.perf_counter()
+    rp = replay(r, cycles)
+    t_sim = time.perf_counter() - t0
+    play_fps = fps if mp4_ffmpeg else an.gif_fps(fps)
+    title = (f"{r.config}, i_r = {r.gear:g}, {r.speed:g} m/s, slope {r.slope_deg:g} deg: "
+             f"Exudyn replay of the optimal excitations ({source})")
+    frames = an.frames_from_replay(r, rp, play_fps, cycles, title)
+    fig = an.AnimationFigure(frames, r.params)
+    try:
+        if mp4_ffmpeg:
+            info = an.write_mp4(fig, output, mp4_ffmpeg)
+        else:
+            info = an.write_gif(fig, output)
+    finally:
+        fig.close()
+    switches = int((frames.engaged[1:] != frames.engaged[:-1]).sum())
+    info.update(fps=play_fps, duration_s=frames.duration, events=len(rp.events), simulate_s=t_sim,
+                total_s=time.perf_counter() - t0, switches=switches)
+    return info
+
+
+def animate(argv: Sequence[str]) -> int:
+    """The animation command; returns the exit status."""
+    start = time.perf_counter()
+    args = animation_parser().parse_args(argv)
+    if args.subcommand is not None:
+        where = "must come first" if args.subcommand == "fourbar" else "is not a subcommand"
+        raise UsageError(f"{args.subcommand!r} {where}: use '{PROG} fourbar [options]'")
+    suffix = Path(args.output).suffix.lower()
+    if suffix not in (".gif", ".mp4"):
+        raise UsageError(f"-o {args.output}: the file must end in .gif or .mp4")
+    ffmpeg = None
+    if suffix == ".mp4":
+        from exuchair.animation import ffmpeg_executable
+
+        ffmpeg = ffmpeg_executable()
+        if ffmpeg is None:
+            raise UsageError("writing .mp4 needs ffmpeg, which was not found on PATH; write a .gif instead")
+    if not args.result:
+        _check_config(args.config)
+        if args.params:
+            case_params(args.config, args.params)  # a bad file is reported here, not by the subprocess
+    try:
+        r, source = load_or_solve(args)
+    except RuntimeError as exc:
+        print(f"{PROG}: error: {exc}", file=sys.stderr)
+        return 1
+    cycles = args.cycles or default_cycles(r.t2)
+    try:
+        info = make_animation(r, cycles, args.fps, args.output, source, ffmpeg)
+    except RuntimeError as exc:
+        print(f"{PROG}: error: {exc}", file=sys.stderr)
+        return 1
+    print(f"{r.config} gear {r.gear:g} {r.speed:g} m/s slope {r.slope_deg:g} deg ({source}): "
+          f"{cycles} cycle(s) of t2 = {r.t2:.3f} s, {info['events']} clutch events")
+    print(f"wrote {args.output}: {info['frames']} frames at {info['fps']:g} fps = "
+          f"{info['duration_s']:.2f} s, {info['bytes'] / 1e6:.2f} MB; Exudyn {info['simulate_s']:.2f} s, "
+          f"total {time.perf_counter() - start:.1f} s")
+    return 0
+
+
+def has_display() -> bool:
+    """True if an interactive matplotlib window can be opened here."""
+    headless = not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+    if sys.platform.startswith("linux") and headless:
+        return False
+    import matplotlib
+
+    return "agg" not in matplotlib.get_backend().lower()
+
+
+def fourbar_command(argv: Sequence[str]) -> int:
+    """The four-bar explainer; returns the exit status."""
+    args = fourbar_parser().parse_args(argv)
+    _check_config(args.config)
+    if args.interactive and not has_display():
+        raise UsageError("--interactive needs a display (none found: DISPLAY is not set or matplotlib has no "
+                         "window backend); drop --interactive to write a PNG")
+    if not args.interactive and Path(args.output).suffix.lower() != ".png":
+        raise UsageError(f"-o {args.output}: the file must end in .png")
+    p = case_params(args.config, args.params)
+    from exuchair import animation as an
+
+    data = an.fourbar_poses(p, args.poses)
+    if args.interactive:
+        import matplotlib.pyplot as plt
+
+        fig, slider = an.fourbar_figure(p, data, args.config, interactive=True)
+        plt.show()
+        return 0
+    an._use_agg()
+    import io
+
+    import matplotlib.pyplot as plt
+
+    from exuchair.fileio import atomic_write_bytes
+
+    fig, _ = an.fourbar_figure(p, data, args.config)
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png")
+    plt.close(fig)
+    atomic_write_bytes(args.output, buf.getvalue())
+    lo, hi = data.feasible
+    print(f"{args.config}: feasible lever range {math.degrees(lo):.2f} .. {math.degrees(hi):.2f} deg; "
+          f"wrote {args.output}")
+    return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point: ``fourbar`` as first argument selects the explainer, else the animation."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv and argv[0] == "fourbar":
+        return fourbar_command(argv[1:])
+    return animate(argv)
+
+
+if __name__ == "__main__":
+    sys.exit(run(main, prog=PROG))
