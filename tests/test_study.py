@@ -1,0 +1,193 @@
+"""The design study runner (``python -m ocp.study``): planning, storage, backends, kill + resume.
+
+The solving tests use a 2 configurations x 2 gears x 1 condition grid (A0, B2; i_r 1.0, 1.5;
+0.3 m/s level): three continuation steps per case, so the whole file runs in about a minute.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from exuchair.result import Result
+from ocp import study
+from ocp.continuation import level_steps, slope_steps
+
+SMALL_GRID = 'configurations = ["A0", "B2"]\ngears = [1.0, 1.5]\nspeeds = [0.3]\n'
+KEYS = ("objective", "t1", "t2", "gear", "speed", "slope_deg")
+
+
+def _grid_file(tmp_path: Path, text: str = SMALL_GRID) -> Path:
+    path = tmp_path / "grid.toml"
+    path.write_text(text)
+    return path
+
+
+def _cases(out: Path) -> dict[str, Result]:
+    return {p.relative_to(out).as_posix(): Result.load(p) for p in sorted(out.glob("cases/*/*.npz"))}
+
+
+def _assert_same(a: dict[str, Result], b: dict[str, Result]) -> None:
+    assert sorted(a) == sorted(b)
+    for name in a:
+        for k in KEYS:
+            assert getattr(a[name], k) == getattr(b[name], k), (name, k)
+        for k in ("gamma", "gamma_dot", "u_ago", "u_ant", "x_dot"):
+            np.testing.assert_array_equal(getattr(a[name], k), getattr(b[name], k), err_msg=f"{name} {k}")
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory) -> tuple[Path, dict[str, Result]]:
+    """The small grid solved once, uninterrupted, by the local process pool."""
+    tmp = tmp_path_factory.mktemp("reference")
+    out = tmp / "out"
+    assert study.main(["--grid", str(_grid_file(tmp)), "--out", str(out), "--workers", "2",
+                       "--no-progress", "--no-report"]) == 0
+    return out, _cases(out)
+
+
+# ---------------------------------------------------------------- planning (no solves)
+def test_spec_grid_is_224_cases_in_56_chains():
+    grid = study.spec_grid()
+    assert len(grid.cases()) == 224
+    tasks = study.plan(grid, set(grid.cases()))
+    by_chain: dict[tuple[str, float], list] = {}
+    for t in tasks:
+        by_chain.setdefault((t.spec.name, t.gear), []).append(t)
+    assert len(by_chain) == 56
+    tids = {t.tid: t for t in tasks}
+    for chain_tasks in by_chain.values():
+        level = [t for t in chain_tasks if all(s.slope_deg == 0 for s in t.steps)]
+        sloped = [t for t in chain_tasks if t not in level]
+        # level segments concatenate to 0.1 .. 1.5 m/s in 0.1 steps (Sec. 2.4), cut at 0.5 and 1.0
+        assert [s for t in level for s in t.steps] == level_steps(1.5)
+        assert [t.steps[-1].speed for t in level] == [0.5, 1.0, 1.5]
+        assert len(sloped) == 1 and sloped[0].steps == slope_steps(0.5, 4.0)
+        assert tids[sloped[0].parent].steps[-1].speed == 0.5  # starts from the level 0.5 m/s solution
+        assert sum(len(t.records) for t in chain_tasks) == 4
+
+
+def test_resume_plans_only_what_is_missing():
+    grid = study.spec_grid(configs=["B2"])
+    missing = {c for c in grid.cases() if c.gear == 1.25 and c.cond == study.Condition(1.5, 0.0)}
+    tasks = study.plan(grid, missing)
+    assert len(tasks) == 3 and all(t.gear == 1.25 for t in tasks)  # no slope chain, level to 1.5
+    assert [rec for t in tasks for rec in t.records.values()] == [study.Condition(1.5, 0.0)]
+
+
+# ---------------------------------------------------------------- grid validation
+@pytest.mark.parametrize("text, needle", [
+    ('configurations = ["A0", "Z9"]\ngears = [1.0]\nspeeds = [0.3]\n', "unknown configuration 'Z9'"),
+    ('configurations = ["A0"]\ngears = [1.0]\nspeeds = [0.5, -0.3]\n', "speeds must be > 0"),
+    ('configurations = ["A0"]\ngears = [1.0]\nslopes = [{speed = -0.5, slope = 4.0}]\n',
+     "speeds must be > 0"),
+    ('configurations = ["A0"]\ngears = [0.0]\nspeeds = [0.3]\n', "gear ratios must be > 0"),
+    ('configurations = ["A0"]\ngears = [1.0]\nspeeds = [0.3]\ncolour = "red"\n', "unknown key"),
+    ('configurations = ["B2"]\ngears = [1.0]\nspeeds = [0.3]\n[params]\nuser = {mass = -70}\n', "user.mass"),
+    ('configurations = ["B2"]\ngears = [1.0]\nspeeds = [0.3]\n[ema]\nB2 = "missing.npz"\n', "no such file"),
+    ('configurations = ["B2"\n', "not valid TOML"),
+])
+def test_bad_grid_rejected_before_any_solve(tmp_path, text, needle):
+    out = tmp_path / "out"
+    proc = subprocess.run([sys.executable, "-m", "ocp.study", "--grid", str(_grid_file(tmp_path, text)),
+                           "--out", str(out), "--workers", "1"], capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 2
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and needle in lines[0] and "Traceback" not in proc.stderr, proc.stderr
+    assert not out.exists()  # nothing was started
+
+
+def test_grid_overrides_reach_the_configuration(tmp_path):
+    grid = study.load_grid(_grid_file(tmp_path, SMALL_GRID + "[params]\nuser = {mass = 80.0}\n"))
+    default = study.load_grid(_grid_file(tmp_path))
+    assert grid.specs["B2"].params().user.mass == 80.0
+    assert grid.specs["B2"].key != default.specs["B2"].key  # another model: stored cases not reused
+    iso = study.load_grid(_grid_file(tmp_path), isometric=True).specs["B2"].surface()
+    assert np.ptp(iso.tau_ago, axis=1).max() == 0.0  # no lever-speed dependence left
+
+
+def test_untrusted_files_are_ignored(tmp_path, reference):
+    ref_out, ref = reference
+    grid = study.load_grid(_grid_file(tmp_path))
+    case = grid.cases()[0]
+    out = tmp_path / "out"
+    path = case.path(out)
+    path.parent.mkdir(parents=True)
+    path.write_bytes((ref_out / path.relative_to(out)).read_bytes()[:1000])  # a truncated copy
+    assert study.scan(out, grid) == {}
+    other = study.load_grid(_grid_file(tmp_path, SMALL_GRID + "nodes = 25\n"))  # same names, other mesh
+    assert study.scan(ref_out, other) == {}
+    assert len(study.scan(ref_out, grid)) == 4
+
+
+# ---------------------------------------------------------------- backends and resumption
+def test_reference_numbers(reference):
+    out, cases = reference
+    assert len(cases) == 4
+    index = json.loads((out / "index.json").read_text())
+    assert len(index["cases"]) == 4 and all(row["converged"] for row in index["cases"])
+    J = {(r.config, r.gear): r.objective for r in cases.values()}
+    # lever propulsion (B2) costs less effort than the handrim-like A0 (paper Sec. 3) and every
+    # effort is of the size of paper Table 2 (0.5 m/s: 1.6e-3 .. 7e-3)
+    assert J[("B2", 1.0)] < J[("A0", 1.0)] and J[("B2", 1.5)] < J[("A0", 1.5)]
+    assert all(1e-3 < j < 1e-2 for j in J.values())
+    assert all(r.status == "Solve_Succeeded" and 0 < r.duty_cycle < 1 for r in cases.values())
+
+
+def test_dask_local_cluster_gives_identical_numbers(tmp_path, reference):
+    distributed = pytest.importorskip("distributed")
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None,
+                                  silence_logs=40) as cluster:
+        out = tmp_path / "dask"
+        assert study.main(["--grid", str(_grid_file(tmp_path)), "--out", str(out), "--scheduler",
+                           cluster.scheduler_address, "--no-progress", "--no-report"]) == 0
+    _assert_same(_cases(out), reference[1])
+
+
+def test_killed_study_resumes_without_loss(tmp_path, reference):
+    out = tmp_path / "killed"
+    cmd = [sys.executable, "-m", "ocp.study", "--grid", str(_grid_file(tmp_path)), "--out", str(out),
+           "--workers", "1", "--no-progress", "--no-report"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    try:
+        deadline = time.monotonic() + 90
+        while not list(out.glob("cases/*/*.npz")):
+            assert proc.poll() is None, "study ended before any case was stored"
+            assert time.monotonic() < deadline, "no case file appeared"
+            time.sleep(0.02)
+    finally:
+        os.killpg(proc.pid, signal.SIGKILL)  # the study and its worker processes, mid-run
+        proc.wait()
+    before = _cases(out)
+    assert 1 <= len(before) < 4, "the kill did not land midway"
+    assert study.main(cmd[3:]) == 0  # the same command again
+    after = _cases(out)
+    _assert_same(after, reference[1])
+    for name, r in before.items():  # finished cases were kept, not re-solved
+        assert after[name].solve_time_s == r.solve_time_s
+    assert sorted(p.name for p in out.glob("cases/*/*")) == sorted(Path(n).name for n in after)  # no debris
+    index = json.loads((out / "index.json").read_text())["cases"]
+    assert len(index) == 4 and len({(r["config"], r["gear"]) for r in index}) == 4
+
+
+def _study(*args: str) -> subprocess.CompletedProcess:
+    cmd = [sys.executable, "-m", "ocp.study", *args]
+    return subprocess.run(cmd, capture_output=True, text=True, timeout=60)
+
+
+def test_cli_help_and_bad_options():
+    ok = _study("--help")
+    assert ok.returncode == 0 and "--scheduler" in ok.stdout and "--isometric" in ok.stdout
+    for args, needle in ((["--workers", "0"], "--workers"), (["--configs", "B2,X7"], "unknown configuration"),
+                         (["--grid", "missing.toml"], "cannot read grid file")):
+        bad = _study(*args)
+        lines = bad.stderr.strip().splitlines()
+        assert bad.returncode == 2 and len(lines) == 1 and needle in lines[0], bad.stderr
