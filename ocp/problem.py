@@ -182,7 +182,6 @@ class LeverOCP:
         J = (effort(U1, T1) + effort(U2, T2)) / ((T1 + T2) * v)  # Eq. 14
         self._nlp = {"x": L.vector(), "p": P, "f": J, "g": ca.vertcat(*g)}
         self._lbg, self._ubg = np.concatenate(lbg), np.concatenate(ubg)
-        self._nlp_fun = ca.Function("nlp", [self._nlp["x"], P], [J, self._nlp["g"]])
 
     def bounds(self, gear: float | str) -> tuple[np.ndarray, np.ndarray]:
         """Variable bounds for a pinned gear ratio or ``"free"`` (Eqs. 15, 23, phase bounds)."""
@@ -271,8 +270,3 @@ class LeverOCP:
             success=bool(stats["success"]), status=str(stats["return_status"]),
             iterations=int(stats.get("iter_count", -1)), solve_time_s=elapsed,
             w=w, lam_x=np.asarray(sol["lam_x"]).ravel(), lam_g=np.asarray(sol["lam_g"]).ravel())
-
-    def constraint_values(self, sol: Solution) -> tuple[float, np.ndarray]:
-        """Objective and constraint vector g of the NLP at a solution (for checks)."""
-        J, g = self._nlp_fun(sol.w, [sol.speed, math.radians(sol.slope_deg)])
-        return float(J), np.asarray(g).ravel()
