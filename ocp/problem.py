@@ -33,6 +33,7 @@ from exuchair.ema import EMASurface, activation_rate
 from exuchair.kinematics import fourbar
 from exuchair.params import Params
 from ocp.collocation import SCHEMES, defects, effort, midpoints
+from ocp.derivatives import compiled_nlp
 from ocp.guess import initial_guess
 
 NX1, NX2, NU = 4, 6, 2
@@ -108,6 +109,7 @@ class LeverOCP:
         self.ratio = params.chair.wheel_radius  # x_dot = gear * R_w * gamma_dot (Eq. 1)
         self._build(n)
         self._solvers: dict[str, ca.Function] = {}
+        self._compiled: tuple[dict, dict] | None = None  # ocp.derivatives, built with the first solver
         self._ipopt_options = ipopt_options or {}
         self.build_time_s = time.perf_counter() - t0
 
@@ -229,12 +231,20 @@ class LeverOCP:
                              "ipopt.warm_start_bound_push": 1e-9, "ipopt.warm_start_mult_bound_push": 1e-9,
                              "ipopt.warm_start_slack_bound_push": 1e-9})
             opts.update(self._ipopt_options)
-            if self._solvers:  # reuse the derivative functions generated for the other variant
+            nlp = self._nlp
+            if self.scheme == "hermite-simpson":  # same NLP, compiled block-sparse derivatives
+                if self._compiled is None:
+                    t0 = time.perf_counter()
+                    self._compiled = compiled_nlp(self)
+                    self.build_time_s += time.perf_counter() - t0
+                nlp, derivative_options = self._compiled
+                opts.update(derivative_options)
+            elif self._solvers:  # reuse the derivative functions generated for the other variant
                 other = next(iter(self._solvers.values()))
                 opts.update({"hess_lag": other.get_function("nlp_hess_l"),
                              "jac_g": other.get_function("nlp_jac_g"),
                              "grad_f": other.get_function("nlp_grad_f")})
-            self._solvers[key] = ca.nlpsol(f"lever_ocp_{key}", "ipopt", self._nlp, opts)
+            self._solvers[key] = ca.nlpsol(f"lever_ocp_{key}", "ipopt", nlp, opts)
         return self._solvers[key]
 
     def solve(self, speed: float, slope_deg: float = 0.0, gear: float | str = 1.0,

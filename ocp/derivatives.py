@@ -1,0 +1,187 @@
+"""Exact NLP derivatives of the Hermite-Simpson OCP, assembled from compiled per-point blocks.
+
+Every dynamics evaluation point p depends only on its own z_p (state, control, and in phase 1 the
+gear; a midpoint's control is the mean of its neighbours'), and the phase duration T multiplies
+f linearly through h = T / (N - 1). So the Lagrangian Hessian is
+
+    Hess L = Hess_x[ sigma J + lam^T g |_{f=0} ]
+             + sum_p h A_p^T Hess_z(w_p . f)(z_p) A_p + (1/(N-1)) [dT x grad_z(w_p . f)(z_p) A_p + sym.]
+
+with z_p = A_p x and w_p = d(lam^T g)/d f(z_p) per unit h. The per-point functions (Hessian of
+w.f with its gradient; f with its Jacobian; f) are small: they are mapped over the points,
+code-generated to C and compiled once with gcc (on-disk cache keyed by a hash of the code, so a
+configuration compiles once per machine), while the linear and bilinear rest of the NLP is
+assembled symbolically from a copy of g in which every f(z_p) is a placeholder, so no index
+bookkeeping is written by hand. The result is the same NLP with the same derivatives (a test
+compares them with CasADi's own to round-off), about 4x cheaper per IPOPT iteration. Without gcc
+the mapped functions run in CasADi's virtual machine (still about 1.5x faster than the inlined
+graph).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import shutil
+import subprocess
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import casadi as ca
+
+from ocp.collocation import defects
+
+if TYPE_CHECKING:
+    from ocp.problem import LeverOCP
+
+COMPILE_FLAGS = ("-O1",)  # measured: -O0 3x slower Hessian, -O2 no faster than -O1 but slower to build
+
+
+def cache_dir() -> Path:
+    """Where compiled per-point libraries are kept ($EXUCHAIR_JIT_CACHE or ~/.cache/exuchair/jit)."""
+    return Path(os.environ.get("EXUCHAIR_JIT_CACHE", Path.home() / ".cache" / "exuchair" / "jit"))
+
+
+def compile_functions(funcs: list[ca.Function], prefix: str) -> list[ca.Function]:
+    """Compile each function to a shared library (in parallel, cached by code hash) and load it;
+    without gcc the functions are returned as they are."""
+    gcc = shutil.which("gcc")
+    if gcc is None:
+        return list(funcs)
+    cache = cache_dir()
+    cache.mkdir(parents=True, exist_ok=True)
+    jobs, libs = [], []
+    for f in funcs:
+        cg = ca.CodeGenerator(f"{f.name()}.c", {"with_header": False})
+        cg.add(f)
+        code = cg.dump()
+        key = hashlib.sha1((code + " ".join(COMPILE_FLAGS) + ca.__version__).encode()).hexdigest()[:16]
+        so = cache / f"{prefix}_{f.name()}_{key}.so"
+        libs.append(so)
+        if not so.exists():  # per-process temporary names: parallel workers may race, rename is atomic
+            src, tmp = so.with_suffix(f".{os.getpid()}.c"), so.with_suffix(f".{os.getpid()}.tmp")
+            src.write_text(code)
+            cmd = [gcc, *COMPILE_FLAGS, "-shared", "-fPIC", "-o", str(tmp), str(src), "-lm"]
+            jobs.append((subprocess.Popen(cmd, stderr=subprocess.PIPE), src, tmp, so))
+    for proc, src, tmp, so in jobs:
+        _, err = proc.communicate()
+        src.unlink(missing_ok=True)
+        if proc.returncode != 0:
+            raise RuntimeError(f"gcc failed for {so.name}: {err.decode(errors='replace')[:200]}")
+        os.replace(tmp, so)
+    return [ca.external(f.name(), str(so)) for f, so in zip(funcs, libs, strict=True)]
+
+
+def _point_functions(f: ca.Function, nx: int, nu: int, with_gear: bool, tag: str):
+    """Per-point Hessian (lower triangle) and gradient of w.f, f with its Jacobian, and f."""
+    nz = nx + nu + (1 if with_gear else 0)
+    z, w, phi = ca.SX.sym("z", nz), ca.SX.sym("w", nx), ca.SX.sym("phi")
+    if not with_gear:  # the recovery dynamics take the gear as an argument but must not use it
+        gear = ca.SX.sym("gear")
+        if ca.depends_on(f(z[:nx], z[nx:nx + nu], gear, phi), gear):
+            raise ValueError(f"{f.name()} depends on the gear: add it to the point variables")
+    fz = f(z[:nx], z[nx:nx + nu], z[nz - 1] if with_gear else 0.0, phi)
+    H, G = ca.hessian(ca.dot(w, fz), z)
+    H, G, J = ca.sparsify(ca.tril(H)), ca.sparsify(G), ca.sparsify(ca.jacobian(fz, z))
+    hf = ca.Function(f"hf_{tag}", [z, w, phi], ca.cse([H, G]))
+    jf = ca.Function(f"jf_{tag}", [z, phi], ca.cse([fz, J]))
+    ff = ca.Function(f"ff_{tag}", [z, phi], [fz])
+    return hf, jf, ff, nz
+
+
+def compiled_nlp(ocp: LeverOCP) -> tuple[dict, dict]:
+    """The NLP of ``ocp`` as MX (objective, compiled g) and the nlpsol options that pass IPOPT
+    the assembled exact Hessian, Jacobian and gradient."""
+    from ocp.problem import NU, NX1, NX2
+
+    if ocp.scheme != "hermite-simpson":
+        raise ValueError("compiled derivatives cover the Hermite-Simpson scheme")
+    n, L, nlp = ocp.nodes, ocp.layout, ocp._nlp
+    npts = 2 * n - 1  # nodes, then midpoints: the order in which defects() evaluates f
+    xs, P = nlp["x"], nlp["p"]
+    sym = dict(zip(L.blocks, L.symbols, strict=True))
+
+    def block(name):
+        return ca.reshape(sym[name], *L.blocks[name][1])
+
+    X1, U1, X2, U2, M1, M2 = (block(k) for k in ("X1", "U1", "X2", "U2", "M1", "M2"))
+    T1, T2, gear = sym["T1"], sym["T2"], sym["gear"]
+
+    hf1, jf1, ff1, nz1 = _point_functions(ocp.f1, NX1, NU, True, "p1")
+    hf2, jf2, ff2, nz2 = _point_functions(ocp.f2, NX2, NU, False, "p2")
+    tag = f"exuchair_n{n}"
+    hf1m, hf2m, jf1m, jf2m, ff1m, ff2m = compile_functions(
+        [fn.map(npts) for fn in (hf1, hf2, jf1, jf2, ff1, ff2)], tag)
+
+    ones = ca.DM.ones(1, n)
+    Z1 = ca.horzcat(ca.vertcat(X1, U1, gear * ones),
+                    ca.vertcat(M1, (U1[:, :-1] + U1[:, 1:]) / 2, gear * ones[:, :-1]))
+    Z2 = ca.horzcat(ca.vertcat(X2, U2), ca.vertcat(M2, (U2[:, :-1] + U2[:, 1:]) / 2))
+
+    # g with every f(z_p) replaced by a placeholder column F_p (g is linear in F)
+    F1s, F2s = ca.SX.sym("F1", NX1, npts), ca.SX.sym("F2", NX2, npts)
+
+    def placeholder(F):
+        columns = iter(range(npts))
+        return lambda *_args: F[:, next(columns)]
+
+    phi = P[1]
+    n_defects = 2 * (NX1 + NX2) * (n - 1)
+    gF = ca.vertcat(ca.vec(defects(placeholder(F1s), X1, U1, T1, [gear, phi], ocp.scheme, M1)),
+                    ca.vec(defects(placeholder(F2s), X2, U2, T2, [gear, phi], ocp.scheme, M2)),
+                    nlp["g"][n_defects:])
+    lam_g, lam_f = ca.SX.sym("lam_g", gF.numel()), ca.SX.sym("lam_f")
+    lg = ca.dot(lam_g, gF)
+    W1 = ca.substitute(ca.reshape(ca.gradient(lg, ca.vec(F1s)), NX1, npts), T1, n - 1)  # per unit h
+    W2 = ca.substitute(ca.reshape(ca.gradient(lg, ca.vec(F2s)), NX2, npts), T2, n - 1)
+    Fall = ca.vertcat(ca.vec(F1s), ca.vec(F2s))
+    prep = ca.Function("prep", [xs, lam_g], [Z1, Z2, W1, W2])
+
+    # Hessian: Q = sigma J + lam^T g|_{F=0} + sum_p [h G_p . z_p + h0 z_p^T H_p z_p / 2]
+    H1s, H2s = ca.SX.sym("H1", hf1m.sparsity_out(0)), ca.SX.sym("H2", hf2m.sparsity_out(0))
+    G1s, G2s = ca.SX.sym("G1", hf1m.sparsity_out(1)), ca.SX.sym("G2", hf2m.sparsity_out(1))
+    h01, h02 = ca.SX.sym("h01"), ca.SX.sym("h02")
+    Q = lam_f * nlp["f"] + ca.substitute(lg, Fall, ca.DM.zeros(Fall.numel()))
+    for Z, Hs, Gs, T, h0, nz in ((Z1, H1s, G1s, T1, h01, nz1), (Z2, H2s, G2s, T2, h02, nz2)):
+        for p in range(npts):
+            zp, Hp = Z[:, p], Hs[:, p * nz:(p + 1) * nz]
+            Hsym = Hp + Hp.T - ca.diag(ca.diag(Hp))
+            Q += T / (n - 1) * ca.dot(Gs[:, p], zp) + h0 * 0.5 * ca.bilin(Hsym, zp, zp)
+    asm_hess = ca.Function("asm_hess", [xs, P, lam_f, lam_g, H1s, G1s, H2s, G2s, h01, h02],
+                           [ca.triu(ca.hessian(Q, xs)[0])])
+
+    # Jacobian: g with f(z_p) := F_p + J_p (z_p - z*_p), differentiated, then z* := z_p
+    J1s, J2s = ca.SX.sym("J1", jf1m.sparsity_out(1)), ca.SX.sym("J2", jf2m.sparsity_out(1))
+    Zs1, Zs2 = ca.SX.sym("Zs1", nz1, npts), ca.SX.sym("Zs2", nz2, npts)
+    lin = [ca.horzcat(*[F[:, k] + ca.mtimes(Js[:, k * nz:(k + 1) * nz], Z[:, k] - Zs[:, k])
+                        for k in range(npts)])
+           for F, Js, Z, Zs, nz in ((F1s, J1s, Z1, Zs1, nz1), (F2s, J2s, Z2, Zs2, nz2))]
+    g_lin = ca.substitute(gF, Fall, ca.vertcat(ca.vec(lin[0]), ca.vec(lin[1])))
+    Jg, g_lin = ca.substitute([ca.jacobian(g_lin, xs), g_lin], [ca.vertcat(ca.vec(Zs1), ca.vec(Zs2))],
+                              [ca.vertcat(ca.vec(Z1), ca.vec(Z2))])
+    asm_jac = ca.Function("asm_jac", [xs, P, F1s, J1s, F2s, J2s], [g_lin, Jg])
+    asm_g = ca.Function("asm_g", [xs, P, F1s, F2s], [gF])
+
+    # MX composition of the pieces
+    x, p = ca.MX.sym("x", xs.numel()), ca.MX.sym("p", P.numel())
+    lf, lgm = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", lam_g.numel())
+    z1, z2, w1, w2 = prep(x, lgm)
+    H1, G1 = hf1m(z1, w1, p[1])
+    H2, G2 = hf2m(z2, w2, p[1])
+    i1, i2 = L.blocks["T1"][0], L.blocks["T2"][0]
+    hess = asm_hess(x, p, lf, lgm, H1, G1, H2, G2, x[i1] / (n - 1), x[i2] / (n - 1))
+    z1, z2, _, _ = prep(x, ca.DM.zeros(lam_g.numel()))
+    F1, J1 = jf1m(z1, p[1])
+    F2, J2 = jf2m(z2, p[1])
+    gg, jj = asm_jac(x, p, F1, J1, F2, J2)
+    objective = ca.Function("objective", [xs, P], [nlp["f"], ca.gradient(nlp["f"], xs)])
+    f_x, grad_x = objective(x, p)
+    options = {
+        "hess_lag": ca.Function("nlp_hess_l", [x, p, lf, lgm], [hess],
+                                ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"]),
+        "jac_g": ca.Function("nlp_jac_g", [x, p], [gg, jj], ["x", "p"], ["g", "jac_g_x"]),
+        "grad_f": ca.Function("nlp_grad_f", [x, p], [f_x, grad_x], ["x", "p"], ["f", "grad_f_x"]),
+        "calc_lam_p": False, "no_nlp_grad": True,
+    }
+    mx_nlp = {"x": x, "p": p, "f": f_x, "g": asm_g(x, p, ff1m(z1, p[1]), ff2m(z2, p[1]))}
+    return mx_nlp, options
