@@ -214,18 +214,20 @@ class LeverOCP:
         return lo, hi
 
     # ------------------------------------------------------------------ solving
-    def solver(self, warm: bool) -> ca.Function:
+    def solver(self, warm: bool, fallback: bool = False) -> ca.Function:
         """IPOPT solver (exact Hessian, tol 1e-6); a warm variant takes multipliers too.
 
         Warm-start settings were chosen by measurement (benchmarks/ocp_benchmark.py): with the
         adaptive barrier update and mu_init = 1e-6 a 0.1 m/s continuation step takes a median of
-        5 iterations, against 8 with the monotone update.
+        5 iterations, against 8 with the monotone update. The ``fallback`` cold solver uses the
+        monotone update; ``solve`` retries a failed cold start with it (measured: the isometric
+        B1 surface at gear 2.0 fails with the adaptive update at 0.1 m/s, converges with it).
         """
-        key = "warm" if warm else "cold"
+        key = "warm" if warm else ("cold_monotone" if fallback else "cold")
         if key not in self._solvers:
             opts = {"ipopt.tol": 1e-6, "ipopt.constr_viol_tol": 1e-6, "ipopt.print_level": 0,
                     "ipopt.sb": "yes", "print_time": False, "ipopt.max_iter": 3000,
-                    "ipopt.mu_strategy": "adaptive"}
+                    "ipopt.mu_strategy": "monotone" if fallback else "adaptive"}
             if warm:
                 opts.update({"ipopt.warm_start_init_point": "yes", "ipopt.mu_init": 1e-6,
                              "ipopt.warm_start_bound_push": 1e-9, "ipopt.warm_start_mult_bound_push": 1e-9,
@@ -268,8 +270,12 @@ class LeverOCP:
         solver = self.solver(warm)
         t0 = time.perf_counter()
         sol = solver(x0=w0, p=pv, lbx=lbx, ubx=ubx, lbg=self._lbg, ubg=self._ubg, **extra)
-        elapsed = time.perf_counter() - t0
         stats = solver.stats()
+        if not warm and not stats["success"]:  # one retry of a cold start, monotone barrier update
+            solver = self.solver(False, fallback=True)
+            sol = solver(x0=w0, p=pv, lbx=lbx, ubx=ubx, lbg=self._lbg, ubg=self._ubg)
+            stats = solver.stats()
+        elapsed = time.perf_counter() - t0
         w = np.asarray(sol["x"]).ravel()
         L = self.layout
         return Solution(
