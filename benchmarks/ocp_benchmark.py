@@ -77,8 +77,8 @@ def main() -> None:
 
     print(f"OCP benchmark: {args.config}, scheme {args.scheme}, {args.nodes} points/phase, "
           f"{ocp.layout.size} variables, {ocp._lbg.size} constraints")
-    print(f"build NLP + IPOPT solver         median {_median(builds):6.3f} s  (expressions "
-          f"{_median(expressions):.3f} s; warm-start solver on top, sharing derivatives, "
+    print(f"build NLP + IPOPT solver         median {_median(builds):6.3f} s  (model and compiled "
+          f"derivatives {_median(expressions):.3f} s; warm-start solver on top "
           f"{_median(warm_builds):.3f} s)")
     print(f"cold solve (gear 1.0, 0.1 m/s)   median {_median(colds):6.3f} s  "
           f"({_median(cold_iters):.0f} iterations)")
