@@ -266,17 +266,10 @@ def fourbar_command(argv: Sequence[str]) -> int:
         plt.show()
         return 0
     an._use_agg()
-    import io
-
-    import matplotlib.pyplot as plt
-
-    from exuchair.fileio import atomic_write_bytes
+    from exuchair.fileio import save_figure
 
     fig, _ = an.fourbar_figure(p, data, args.config)
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png")
-    plt.close(fig)
-    atomic_write_bytes(args.output, buf.getvalue())
+    save_figure(fig, args.output)
     lo, hi = data.feasible
     print(f"{args.config}: feasible lever range {math.degrees(lo):.2f} .. {math.degrees(hi):.2f} deg; "
           f"wrote {args.output}")

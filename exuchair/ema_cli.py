@@ -141,7 +141,7 @@ def plot_surface(s, out: Path, gamma_slice: float | None = None, title: str = ""
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from exuchair.fileio import atomic_write_bytes
+    from exuchair.fileio import save_figure
 
     g, gd = np.degrees(s.gamma), s.gamma_dot
     fig, ax = plt.subplots(2, 2, figsize=(11, 8), constrained_layout=True)
@@ -175,12 +175,7 @@ def plot_surface(s, out: Path, gamma_slice: float | None = None, title: str = ""
     ax[1, 1].legend(fontsize=7)
     ax[1, 1].set_title("slices at fixed lever angle")
     fig.suptitle(title or f"EMA surface {s.config}")
-    import io
-
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=110)
-    plt.close(fig)
-    atomic_write_bytes(out, buf.getvalue())
+    save_figure(fig, out, dpi=110)
 
 
 def compare_surfaces(a, b, gamma_dots: list[float], n: int = 201) -> list[dict]:
@@ -232,14 +227,12 @@ def _compare(args) -> int:
 
 def plot_comparison(a, b, na: str, nb: str, gamma_dots: list[float], out: Path) -> None:
     """Agonist torque of two surfaces over lever angle and over stroke fraction, with ratios."""
-    import io
-
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from exuchair.fileio import atomic_write_bytes
+    from exuchair.fileio import save_figure
 
     fig, ax = plt.subplots(1, 3, figsize=(15, 4.6), constrained_layout=True)
     f = np.linspace(0.0, 1.0, 201)
@@ -272,10 +265,7 @@ def plot_comparison(a, b, na: str, nb: str, gamma_dots: list[float], out: Path) 
     for x in ax:
         x.legend(fontsize=7)
     fig.suptitle(f"Agonist torque capacity: {nb} vs {na}")
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=110)
-    plt.close(fig)
-    atomic_write_bytes(out, buf.getvalue())
+    save_figure(fig, out, dpi=110)
 
 
 def _isometric(args) -> int:

@@ -45,6 +45,16 @@ def atomic_write_text(path: str | Path, text: str) -> None:
     atomic_write_bytes(path, text.encode())
 
 
+def save_figure(fig, path: str | Path, **savefig_kwargs) -> None:
+    """Render a matplotlib figure to PNG in memory, write it atomically, and close the figure."""
+    import matplotlib.pyplot as plt
+
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", **savefig_kwargs)
+    plt.close(fig)
+    atomic_write_bytes(path, buf.getvalue())
+
+
 def save_npz(path: str | Path, arrays: dict[str, Any]) -> None:
     """Write a compressed ``.npz`` atomically; strings are stored as unicode arrays (no pickle)."""
     buf = io.BytesIO()

@@ -32,7 +32,7 @@ from exuchair.cli import Parser
 from exuchair.clutch import ClutchEvent, ClutchLogic, OneWayClutch
 from exuchair.ema import EMASurface
 from exuchair.exudyn_model import BODIES, JOINTS, ChairModel, MinimalState
-from exuchair.fileio import FileFormatError, atomic_write_text
+from exuchair.fileio import FileFormatError, atomic_write_text, save_figure
 from exuchair.kinematics import KinematicsError
 from exuchair.result import Result
 
@@ -515,8 +515,7 @@ def write_report(r: Result, rp: Replay, m: dict, out_dir: str | Path, title: str
     axs[4].set_xlabel("time [s] (grey: OCP propulsion phase)")
     axs[4].legend(loc="best", fontsize=8, ncol=2)
     fig.tight_layout()
-    fig.savefig(out / "overlay.png", dpi=110)
-    plt.close(fig)
+    save_figure(fig, out / "overlay.png", dpi=110)
 
     fig, axs = plt.subplots(3, 1, figsize=(7.5, 7.5), sharex=True)
     labels = ("hand on lever [N]", "elbow: upper arm\non forearm [N]", "shoulder: trunk\non upper arm [N]")
@@ -530,8 +529,7 @@ def write_report(r: Result, rp: Replay, m: dict, out_dir: str | Path, title: str
         ax.legend(loc="best", fontsize=8)
     axs[-1].set_xlabel("time [s]")
     fig.tight_layout()
-    fig.savefig(out / "forces.png", dpi=110)
-    plt.close(fig)
+    save_figure(fig, out / "forces.png", dpi=110)
 
     rows = [(k, m[k]) for k in m]
     table = "\n".join(f"| {k} | {_cell(v)} |" for k, v in rows)

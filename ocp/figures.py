@@ -10,18 +10,14 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from exuchair.fileio import save_figure  # noqa: E402
 from exuchair.kinematics import fourbar  # noqa: E402
 from exuchair.result import Result  # noqa: E402
 
 
 def save(fig, path: str | Path) -> None:
-    """Write a figure as PNG atomically (temporary file, then rename) and close it."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.part.png")
-    fig.savefig(tmp, dpi=130, bbox_inches="tight")
-    plt.close(fig)
-    tmp.replace(path)
+    """Write a figure as PNG atomically and close it (the style of every OCP/study figure)."""
+    save_figure(fig, path, dpi=130, bbox_inches="tight")
 
 
 def fig3_traces(r: Result, path: str | Path) -> None:
