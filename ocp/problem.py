@@ -63,6 +63,19 @@ class Solution:
     lam_g: np.ndarray = field(repr=False)
 
 
+def lever_range(params: Params, ema: EMASurface) -> tuple[float, float]:
+    """Lever-angle bounds [rad] of the OCP: the feasible interval of Eq. 23 within the surface's grid.
+
+    Raises ValueError when the surface does not cover the feasible range.
+    """
+    lo, hi = fourbar(params).feasible_interval()  # Eq. 23
+    glo, ghi = ema.gamma_range
+    lo, hi = max(lo, glo), min(hi, ghi)
+    if hi - lo < 1e-3:
+        raise ValueError("the EMA surface grid does not cover the feasible lever range of this configuration")
+    return lo, hi
+
+
 class Layout:
     """Named blocks of one flat decision vector (SX symbols, bounds, guesses)."""
 
@@ -104,7 +117,7 @@ class LeverOCP:
         if n < 3:
             raise ValueError("need at least 3 collocation points per phase")
         self.dyn = dynamics(params)
-        self.gamma_bounds = self._gamma_bounds()
+        self.gamma_bounds = lever_range(params, ema)
         self.gamma_dot_bounds = ema.gamma_dot_range
         self.ratio = params.chair.wheel_radius  # x_dot = gear * R_w * gamma_dot (Eq. 1)
         self._build(n)
@@ -114,14 +127,6 @@ class LeverOCP:
         self.build_time_s = time.perf_counter() - t0
 
     # ------------------------------------------------------------------ construction
-    def _gamma_bounds(self) -> tuple[float, float]:
-        lo, hi = fourbar(self.params).feasible_interval()  # Eq. 23
-        glo, ghi = self.ema.gamma_range
-        lo, hi = max(lo, glo), min(hi, ghi)
-        if hi - lo < 1e-3:
-            raise ValueError("EMA surface grid does not cover the feasible lever range of this configuration")
-        return lo, hi
-
     def _phase_functions(self) -> tuple[ca.Function, ca.Function]:
         p, dyn, ema = self.params, self.dyn, self.ema
         ta, td = p.activation.t_act, p.activation.t_deact

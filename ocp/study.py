@@ -45,9 +45,9 @@ import numpy as np
 from exuchair.cli import Parser, UsageError, run
 from exuchair.ema import EMASurface, shipped_surface
 from exuchair.fileio import FileFormatError, atomic_write_text
-from exuchair.kinematics import fourbar
 from exuchair.params import CONFIGURATIONS, ParameterError, configuration, from_dict, to_json
 from exuchair.result import Result
+from ocp.problem import lever_range
 
 DEFAULT_OUT = Path("results/study")
 SPEC_GEARS = (0.5, 0.75, 1.0, 1.25, 1.5, 1.75, 2.0, 2.25)  # Sec. 2.4
@@ -157,9 +157,10 @@ def make_spec(name: str, overrides: dict | None, ema_file: str | Path | None, no
         raise UsageError(f"grid: {name}: {exc}") from None
     if isometric:
         ema = EMASurface.from_arrays(ema.isometric().to_arrays())  # drop the cached CasADi function
-    lo, hi = fourbar(p).feasible_interval()  # Eq. 23: the same check the OCP build does
-    if min(hi, ema.gamma_range[1]) - max(lo, ema.gamma_range[0]) < 1e-3:
-        raise UsageError(f"grid: {name}: the EMA surface does not cover the feasible lever range")
+    try:
+        lever_range(p, ema)  # Eq. 23: the check the OCP build makes, before any solve
+    except ValueError as exc:  # KinematicsError included
+        raise UsageError(f"grid: {name}: {exc}") from None
     pj = to_json(p)
     return ConfigSpec(name, pj, ema.to_arrays(), nodes, _surface_key(pj, ema, nodes, max_iter), max_iter)
 
