@@ -13,7 +13,6 @@ import math
 from bisect import bisect_right
 
 import numpy as np
-from scipy.interpolate import RectBivariateSpline
 
 from exuchair.ema import EMASurface
 from exuchair.result import Result
@@ -76,7 +75,7 @@ class Activations:
         t = np.atleast_1d(np.asarray(t, float))
         i = np.clip(np.searchsorted(T0, t, side="right") - 1, 0, T0.size - 1)
         s = (t - T0[i]) / H[i]
-        return _hermite01(s, H[i], Y0[:, i], Y1[:, i], D0[:, i], D1[:, i])
+        return hermite01(s, H[i], Y0[:, i], Y1[:, i], D0[:, i], D1[:, i])
 
     def at(self, t: float) -> tuple[float, float]:
         """Activations at one time t [s] (scalar, for the load user function)."""
@@ -84,12 +83,12 @@ class Activations:
         h = self.h[i]
         s = (t - self.t0[i]) / h
         return (
-            _hermite01(s, h, self.y0[0][i], self.y1[0][i], self.d0[0][i], self.d1[0][i]),
-            _hermite01(s, h, self.y0[1][i], self.y1[1][i], self.d0[1][i], self.d1[1][i]),
+            hermite01(s, h, self.y0[0][i], self.y1[0][i], self.d0[0][i], self.d1[0][i]),
+            hermite01(s, h, self.y0[1][i], self.y1[1][i], self.d0[1][i], self.d1[1][i]),
         )
 
 
-def _hermite01(s, h, y0, y1, d0, d1):
+def hermite01(s, h, y0, y1, d0, d1):
     """Cubic Hermite interpolation at s in [0, 1] of an interval of length h (floats or arrays)."""
     s2 = s * s
     s3 = s2 * s
@@ -111,10 +110,11 @@ class FastSurface:
     """Pure-Python scalar evaluation of an EMASurface for the load user function.
 
     CasADi's ``bspline`` interpolant of gridded data is the tensor-product not-a-knot cubic
-    spline, which is unique; scipy's RectBivariateSpline (s = 0) builds the same spline
-    (agreement ~1e-12 N m, see tests). Here it is stored as one bicubic polynomial per grid cell,
-    expanded about the cell centre, and evaluated by Horner's rule with the same clamping to the
-    grid as ``EMASurface.casadi``: ~2 us a call instead of ~12 us for the CasADi function.
+    spline, which is unique; here it is built from its nodal slopes (``not_a_knot_slopes`` along
+    each axis, agreement with CasADi ~1e-9 N m, see tests), stored as one bicubic polynomial per
+    grid cell, expanded about the cell centre, and evaluated by Horner's rule with the same
+    clamping to the grid as ``EMASurface.casadi``: ~2 us a call instead of ~12 us for the CasADi
+    function, and no scipy to import.
     """
 
     def __init__(self, ema: EMASurface):
@@ -124,18 +124,8 @@ class FastSurface:
         hg, hgd = np.diff(g), np.diff(gd)
         self.gm, self.gdm = gm.tolist(), gdm.tolist()
         self.ig, self.igd = (1.0 / hg).tolist(), (1.0 / hgd).tolist()
-        # Each cell's bicubic in normalized offsets s, t in [-1/2, 1/2] from values on a 4 x 4 grid.
-        d = np.array([-0.5, -1.0 / 6.0, 1.0 / 6.0, 0.5])
-        Ainv = np.linalg.inv(d[:, None] ** np.arange(4)[None, :])
-        X = gm[:, None, None, None] + d[None, :, None, None] * hg[:, None, None, None]
-        Y = gdm[None, None, :, None] + d[None, None, None, :] * hgd[None, None, :, None]
-        X, Y = np.broadcast_arrays(X, Y)  # (cells_g, 4, cells_gd, 4)
-        self.coef = []
-        for tab in (ema.tau_ago, ema.tau_ant):
-            sp = RectBivariateSpline(g, gd, tab, kx=3, ky=3, s=0)
-            V = sp.ev(X.ravel(), Y.ravel()).reshape(X.shape)
-            C = np.einsum("pa,iajb,qb->ijpq", Ainv, V, Ainv)  # (cells_g, cells_gd, 4, 4)
-            self.coef.append(C.tolist())
+        # Each cell's bicubic in offsets s, t in [-1/2, 1/2] from the cell centre per cell width.
+        self.coef = [_cell_polynomials(g, gd, tab).tolist() for tab in (ema.tau_ago, ema.tau_ant)]
 
     def __call__(self, gamma: float, gamma_dot: float) -> tuple[float, float]:
         """(tau_ago_max, tau_ant_max) [N m] at one point."""
@@ -153,3 +143,51 @@ class FastSurface:
                 acc = acc * s + (row[0] + t * (row[1] + t * (row[2] + t * row[3])))
             out.append(acc)
         return out[0], out[1]
+
+
+def _cell_polynomials(g: np.ndarray, gd: np.ndarray, tab: np.ndarray) -> np.ndarray:
+    """Coefficients (cells_g, cells_gd, 4, 4) of s^p t^q of the tensor not-a-knot spline through
+    ``tab`` on each grid cell (s, t: offsets from the cell centre per cell width): the bicubic
+    Hermite interpolant of the corner values and the spline's nodal slopes."""
+    Dg, Dgd = not_a_knot_slopes(g), not_a_knot_slopes(gd)
+    Fgd = tab @ Dgd.T
+    # corner data (n, m, kind in gamma, kind in gamma_dot); kinds: value, slope
+    corners = np.stack([np.stack([tab, Fgd], -1), np.stack([Dg @ tab, Dg @ Fgd], -1)], -2)
+    P, Q = _hermite_power(np.diff(g)), _hermite_power(np.diff(gd))  # (cells, power, end, kind)
+    n, m = P.shape[0], Q.shape[0]
+    C = sum(np.einsum("ipk,jql,ijkl->ijpq", P[:, :, a], Q[:, :, b], corners[a:a + n, b:b + m])
+            for a in range(2) for b in range(2))  # powers of u = s + 1/2, w = t + 1/2
+    to_centre = np.array([[1.0, 0.5, 0.25, 0.125], [0.0, 1.0, 1.0, 0.75], [0.0, 0.0, 1.0, 1.5],
+                          [0.0, 0.0, 0.0, 1.0]])  # u^p = sum_a binom(p, a) (1/2)^(p-a) s^a
+    return np.einsum("ap,ijpq,bq->ijab", to_centre, C, to_centre)
+
+
+def _hermite_power(h: np.ndarray) -> np.ndarray:
+    """Cubic Hermite basis in powers of u in [0, 1] for intervals of lengths h: (cells, 4, 2, 2)
+    = (power of u, left/right end, value/slope)."""
+    B = np.zeros((h.size, 4, 2, 2))
+    B[:, :, 0, 0] = [1.0, 0.0, -3.0, 2.0]  # value at the left end
+    B[:, :, 1, 0] = [0.0, 0.0, 3.0, -2.0]
+    B[:, :, 0, 1] = np.outer(h, [0.0, 1.0, -2.0, 1.0])  # slope at the left end (d/dx = d/du / h)
+    B[:, :, 1, 1] = np.outer(h, [0.0, 0.0, -1.0, 1.0])
+    return B
+
+
+def not_a_knot_slopes(x: np.ndarray) -> np.ndarray:
+    """Matrix D with D @ y = the nodal slopes of the not-a-knot cubic spline through (x, y)."""
+    n = x.size
+    h = np.diff(x)
+    A, R = np.zeros((n, n)), np.zeros((n, n))
+    for i in range(1, n - 1):  # continuity of the second derivative at interior nodes
+        A[i, i - 1:i + 2] = [h[i], 2.0 * (h[i - 1] + h[i]), h[i - 1]]
+        R[i, i - 1:i + 2] = 3.0 * np.array([-h[i] / h[i - 1], h[i] / h[i - 1] - h[i - 1] / h[i],
+                                            h[i - 1] / h[i]])
+    # not-a-knot: the third derivative is continuous at the second and the last-but-one node
+    s0, s1 = h[0] + h[1], h[-1] + h[-2]
+    A[0, :2] = [h[1], s0]
+    R[0, :3] = np.array([-(h[0] + 2 * s0) * h[1] / h[0], (h[0] + 2 * s0) * h[1] / h[0] - h[0] ** 2 / h[1],
+                         h[0] ** 2 / h[1]]) / s0
+    A[-1, -2:] = [s1, h[-2]]
+    R[-1, -3:] = np.array([-h[-1] ** 2 / h[-2], h[-1] ** 2 / h[-2] - (2 * s1 + h[-1]) * h[-2] / h[-1],
+                           (2 * s1 + h[-1]) * h[-2] / h[-1]]) / s1
+    return np.linalg.solve(A, R)

@@ -102,6 +102,7 @@ class FourBar:
         names = sorted(pts)
         self._point_names = names
         self.f_points = ca.Function("fourbar_points", [gamma], [ca.vertcat(*pts[k]) for k in names])
+        self._intervals: dict[int, tuple[float, float]] = {}  # feasible_interval by sample count
 
     # ---- symbolic interface (for dynamics and the OCP)
     def symbolic(self, gamma):
@@ -159,8 +160,10 @@ class FourBar:
 
     def feasible_interval(self, samples: int = 2001) -> tuple[float, float]:
         """The widest contiguous gamma interval [rad] in which the chain closes within the
-        joint limits (Eq. 23); endpoints refined by bisection to 1e-12 rad."""
-        return _feasible_interval(self, samples)
+        joint limits (Eq. 23); endpoints refined by bisection to 1e-12 rad (computed once)."""
+        if samples not in self._intervals:
+            self._intervals[samples] = _feasible_interval(self, samples)
+        return self._intervals[samples]
 
 
 def _refine(fb: FourBar, inside: float, outside: float) -> float:

@@ -26,15 +26,13 @@ from pathlib import Path
 
 import exudyn as exu
 import numpy as np
-from scipy.interpolate import CubicHermiteSpline
 
 from exuchair.cli import Parser
 from exuchair.clutch import ClutchLogic, OneWayClutch
-from exuchair.excitation import Activations, FastSurface
+from exuchair.excitation import Activations, FastSurface, hermite01
 from exuchair.exudyn_model import BODIES, CLUTCH_ENGAGED, JOINTS, ChairModel, MinimalState
 from exuchair.fileio import FileFormatError, atomic_write_text, save_figure
 from exuchair.kinematics import KinematicsError
-from exuchair.replay_figures import forces_figure, overlay_figure
 from exuchair.replay_series import Replay
 from exuchair.result import Result
 
@@ -78,7 +76,8 @@ def replay(r: Result, cycles: int = 1, options: SolverOptions | None = None) -> 
     n_steps = int(math.ceil(t_end / opt.step - 1e-9))
     t_end = n_steps * opt.step  # integrate over whole steps; metrics interpolate at t2
     act = Activations(r, t_end, opt.step)
-    model, clutch, calls = _model_with_clutch(r, act, opt)
+    surface = FastSurface(r.ema)
+    model, clutch, calls = _model_with_clutch(r, act, surface, opt)
     ss = _settings(opt, n_steps, t_end)
     solve_start = time.perf_counter()
     try:
@@ -88,18 +87,17 @@ def replay(r: Result, cycles: int = 1, options: SolverOptions | None = None) -> 
     solve_time = time.perf_counter() - solve_start
     if not ok:
         raise RuntimeError("Exudyn time integration failed")
-    out = _series(r, model, clutch, act, solve_time, opt.step, cycles)
+    out = _series(r, model, clutch, act, surface, solve_time, opt.step, cycles)
     out.extra["torque_calls"] = float(calls[0])
     out.extra["clutch_switches_undone"] = float(clutch.restored)
     out.wall_time_s = time.perf_counter() - start
     return out
 
 
-def _model_with_clutch(r: Result, act: Activations, opt: SolverOptions):
+def _model_with_clutch(r: Result, act: Activations, ema: FastSurface, opt: SolverOptions):
     """The Exudyn model of the result, started in its initial state, with the EMA torque
     a * tau_max (Eqs. 10-11) on the lever and the one-way clutch installed; a counter of
     torque evaluations."""
-    ema = FastSurface(r.ema)
     calls = [0]
 
     def torque(t: float, gamma: float, gamma_dot: float) -> float:
@@ -132,8 +130,8 @@ def _settings(opt: SolverOptions, n_steps: int, t_end: float) -> exu.SimulationS
     return ss
 
 
-def _series(r: Result, model: ChairModel, clutch: OneWayClutch, act: Activations, solve_time: float,
-            step: float, cycles: int) -> Replay:
+def _series(r: Result, model: ChairModel, clutch: OneWayClutch, act: Activations, ema: FastSurface,
+            solve_time: float, step: float, cycles: int) -> Replay:
     """The replay's time series from the model's stored sensors."""
     data = {k: model.mbs.GetSensorStoredData(s) for k, s in model.sensors.items()}
     t = data["q_chassis"][:, 0]
@@ -142,7 +140,7 @@ def _series(r: Result, model: ChairModel, clutch: OneWayClutch, act: Activations
     eng = data["clutch_state"][:, 1 + CLUTCH_ENGAGED] > 0.5  # the clutch state, part of the solution
     s = model.minimal(q, qd)
     activations = act.evaluate(t)
-    ago, ant = r.ema.evaluate(s.gamma, s.gamma_dot)
+    ago, ant = np.array([ema(g, gd) for g, gd in zip(s.gamma.tolist(), s.gamma_dot.tolist(), strict=True)]).T
     return Replay(
         t=t, q=q, qd=qd, gamma=s.gamma, gamma_dot=s.gamma_dot,
         gamma_ddot=-data["qdd_lever"][:, 3],  # omega_lever = -gamma_dot
@@ -159,9 +157,18 @@ def _series(r: Result, model: ChairModel, clutch: OneWayClutch, act: Activations
 # ---------------------------------------------------------------------- metrics
 
 
-def _hermite(t, y, yd) -> CubicHermiteSpline:
+def _hermite(t, y, yd):
+    """The piecewise cubic Hermite interpolant of samples y, slopes yd at times t (repeated
+    times dropped), as a function of an array of times (the end pieces extend beyond)."""
     keep = np.concatenate([[True], np.diff(t) > 0])
-    return CubicHermiteSpline(t[keep], y[keep], yd[keep])
+    t, y, yd = t[keep], y[keep], yd[keep]
+
+    def at(tq):
+        i = np.clip(np.searchsorted(t, tq, side="right") - 1, 0, t.size - 2)
+        h = t[i + 1] - t[i]
+        return hermite01((tq - t[i]) / h, h, y[i], y[i + 1], yd[i], yd[i + 1])
+
+    return at
 
 
 def metrics(r: Result, rp: Replay) -> dict[str, float | None]:
@@ -269,6 +276,8 @@ def summary_text(r: Result, m: dict) -> str:
 
 def write_report(r: Result, rp: Replay, m: dict, out_dir: str | Path, title: str | None = None) -> Path:
     """Markdown report with PNG overlays (OCP vs Exudyn) and the metric table; returns its path."""
+    from exuchair.replay_figures import forces_figure, overlay_figure  # matplotlib: only for reports
+
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     save_figure(overlay_figure(r, rp), out / "overlay.png", dpi=110)

@@ -34,8 +34,8 @@ from exuchair.ema import EMASurface, activation_rate
 from exuchair.kinematics import fourbar
 from exuchair.params import MIN_NODES, Params
 from ocp.collocation import SCHEMES
-from ocp.derivatives import compiled_nlp
 from ocp.guess import initial_guess
+from ocp.nlp_cache import BuiltNLP, cached_nlp
 from ocp.transcription import NU, NX1, NX2, Limits, Transcription
 
 
@@ -93,7 +93,7 @@ class LeverOCP:
         self.f1, self.f2 = self._phase_functions()
         self.transcription = Transcription(self.f1, self.f2, n, scheme, params.chair.wheel_radius)
         self._solvers: dict[str, ca.Function] = {}
-        self._compiled: tuple[dict, dict] | None = None  # ocp.derivatives, built with the first solver
+        self._compiled: BuiltNLP | None = None  # NLP + compiled derivatives, with the first solver
         self._ipopt_options = ipopt_options or {}
         self.build_time_s = time.perf_counter() - t0
 
@@ -146,19 +146,20 @@ class LeverOCP:
                              "ipopt.warm_start_bound_push": 1e-9, "ipopt.warm_start_mult_bound_push": 1e-9,
                              "ipopt.warm_start_slack_bound_push": 1e-9})
             opts.update(self._ipopt_options)
-            nlp = self.transcription.nlp
             if self.scheme == "hermite-simpson":  # same NLP, compiled block-sparse derivatives
-                if self._compiled is None:
+                if self._compiled is None:  # built once per machine, then loaded (ocp.nlp_cache)
                     t0 = time.perf_counter()
-                    self._compiled = compiled_nlp(self.transcription)
+                    self._compiled = cached_nlp(self.params, self.ema, self.transcription)
                     self.build_time_s += time.perf_counter() - t0
-                nlp, derivative_options = self._compiled
-                opts.update(derivative_options)
-            elif self._solvers:  # reuse the derivative functions generated for the other variant
-                other = next(iter(self._solvers.values()))
-                opts.update({"hess_lag": other.get_function("nlp_hess_l"),
-                             "jac_g": other.get_function("nlp_jac_g"),
-                             "grad_f": other.get_function("nlp_grad_f")})
+                nlp = self._compiled.nlp
+                opts.update(self._compiled.options)
+            else:
+                nlp = self.transcription.nlp
+                if self._solvers:  # reuse the derivative functions generated for the other variant
+                    other = next(iter(self._solvers.values()))
+                    opts.update({"hess_lag": other.get_function("nlp_hess_l"),
+                                 "jac_g": other.get_function("nlp_jac_g"),
+                                 "grad_f": other.get_function("nlp_grad_f")})
             self._solvers[key] = ca.nlpsol(f"lever_ocp_{key}", "ipopt", nlp, opts)
         return self._solvers[key]
 
@@ -182,7 +183,8 @@ class LeverOCP:
         w0 = np.clip(w0, lbx, ubx)
         solver = self.solver(warm)
         t0 = time.perf_counter()
-        lbg, ubg = self.transcription.lbg, self.transcription.ubg
+        lbg, ubg = (self._compiled.lbg, self._compiled.ubg) if self._compiled is not None \
+            else (self.transcription.lbg, self.transcription.ubg)
         sol = solver(x0=w0, p=pv, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg, **extra)
         stats = solver.stats()
         if not warm and not stats["success"]:  # one retry of a cold start, monotone barrier update

@@ -39,6 +39,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from functools import cached_property
 
 import casadi as ca
 import numpy as np
@@ -192,11 +193,34 @@ class Transcription:
             L.add("Xm1", NX1, n - 1)
             L.add("Xm2", NX2, n - 1)
         self.p = ca.SX.sym("P", 2)  # [mean speed v, slope phi]
-        self.constraints = self._constraints()
-        self.lbg, self.ubg = self.constraints.bounds()
+
+    # The symbolic NLP is built on first use: a cached build (ocp.nlp_cache) never needs it.
+    @cached_property
+    def constraints(self) -> Constraints:
+        """The constraint blocks (module doc)."""
+        return self._constraints()
+
+    @cached_property
+    def _g_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        return self.constraints.bounds()
+
+    @property
+    def lbg(self) -> np.ndarray:
+        """Lower bounds of g."""
+        return self._g_bounds[0]
+
+    @property
+    def ubg(self) -> np.ndarray:
+        """Upper bounds of g."""
+        return self._g_bounds[1]
+
+    @cached_property
+    def nlp(self) -> dict[str, ca.SX]:
+        """The NLP as CasADi's dict: x, p, f (Eq. 14), g."""
+        L = self.layout
         U1, U2, T1, T2 = (L.symbol(k) for k in ("U1", "U2", "T1", "T2"))
         J = (effort(U1, T1) + effort(U2, T2)) / ((T1 + T2) * self.p[0])  # Eq. 14
-        self.nlp = {"x": L.vector(), "p": self.p, "f": J, "g": self.constraints.vector()}
+        return {"x": L.vector(), "p": self.p, "f": J, "g": self.constraints.vector()}
 
     def _midpoint_states(self) -> tuple[ca.SX | None, ca.SX | None]:
         if "Xm1" not in self.layout:

@@ -7,6 +7,8 @@ remove it. Exceptions are listed here with their reason, so that one is never si
 from __future__ import annotations
 
 import ast
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -143,3 +145,22 @@ def test_exceptions_name_real_code():
         assert module in MODULES and key in _long_functions(module), key
     for module in MODULE_EXCEPTIONS:
         assert len(MODULES[module].read_text().splitlines()) > MAX_MODULE_LINES, module
+
+
+# Start-up weight: what a command imports before it does anything (README, performance). The
+# heavy libraries load where they are used, so the package and the replay start fast.
+HEAVY = ("casadi", "exudyn", "matplotlib", "scipy", "tqdm", "PIL", "opensim", "distributed")
+STARTUP = {
+    "exuchair": set(),  # the package itself: nothing heavy
+    "exuchair.replay": {"casadi", "exudyn"},  # matplotlib only for --report
+    "ocp.solve": {"casadi"},  # matplotlib only for --plot
+}
+
+
+@pytest.mark.parametrize("module", sorted(STARTUP))
+def test_startup_imports(module):
+    code = (f"import sys, {module}; print(' '.join(sorted({{n.split('.')[0] for n in sys.modules}} & "
+            f"set({HEAVY!r}))))")
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, timeout=60)
+    assert run.returncode == 0, run.stderr
+    assert set(run.stdout.split()) == STARTUP[module]

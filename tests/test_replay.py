@@ -14,7 +14,7 @@ import zipfile
 import numpy as np
 import pytest
 
-from exuchair.replay import JSON_KEYS, SolverOptions, main, metrics, replay
+from exuchair.replay import JSON_KEYS, SolverOptions, _hermite, main, metrics, replay
 from exuchair.result import Result
 from validation.acceptance import check, event_errors
 from validation.reference import forward_result
@@ -80,6 +80,19 @@ def test_joint_forces_balance_the_hand(level):
     resid = m_fa * acc - (rp.forces["elbow"] - rp.forces["hand"] + m_fa * g)
     k = slice(5, -5)
     assert np.max(np.abs(resid[k])) < 0.05 * np.max(np.abs(rp.forces["hand"]))
+
+
+def test_hermite_interpolation_matches_scipy():
+    """The metrics' interpolant of the replay series (repeated times dropped) against scipy's."""
+    scipy_interpolate = pytest.importorskip("scipy.interpolate")
+    rng = np.random.default_rng(2)
+    t = np.concatenate([[0.0], np.cumsum(rng.uniform(1e-3, 2e-3, 50))])
+    t = np.insert(t, 20, t[20])  # a repeated step time, as at a clutch switch
+    y, yd = rng.normal(size=t.size), rng.normal(size=t.size)
+    keep = np.concatenate([[True], np.diff(t) > 0])
+    ref = scipy_interpolate.CubicHermiteSpline(t[keep], y[keep], yd[keep])
+    tq = np.linspace(t[0], t[-1] + 1e-12, 777)
+    np.testing.assert_allclose(_hermite(t, y, yd)(tq), ref(tq), rtol=0, atol=1e-12)
 
 
 def test_cli_json_keys_and_report(level_file, tmp_path, capsys):

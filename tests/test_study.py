@@ -22,9 +22,10 @@ import pytest
 
 from exuchair.result import Result
 from ocp.continuation import level_steps, slope_steps
+from ocp.momentum_bound import STATUS as MOMENTUM_STATUS
 from ocp.study.__main__ import main as study_main
 from ocp.study.grid import Condition, ConfigSpec, load_grid, spec_grid
-from ocp.study.report import write_report
+from ocp.study.report import write_report, write_tables
 from ocp.study.run import Scheduler, Slot, Task, plan
 from ocp.study.store import scan
 
@@ -235,6 +236,24 @@ def test_killed_study_resumes_without_loss(tmp_path, reference):
     assert sorted(p.name for p in out.glob("cases/*/*")) == sorted(Path(n).name for n in after)  # no debris
     index = json.loads((out / "index.json").read_text())["cases"]
     assert len(index) == 4 and len({(r["config"], r["gear"]) for r in index}) == 4
+
+
+def test_decided_cases_skip_ipopt_and_carry_their_reason(tmp_path):
+    """A0 at i_r 0.5 cannot reach 1.0 m/s (momentum bound 0.98 m/s): stored NA with the rule's
+    status and reason, no chain solved for it, and the tables say why."""
+    grid_file = _grid_file(tmp_path, 'configurations = ["A0"]\ngears = [0.5]\nspeeds = [1.0]\n')
+    out = tmp_path / "out"
+    assert study_main(["--grid", str(grid_file), "--out", str(out), "--workers", "1", "--no-progress",
+                       "--no-report"]) == 0
+    record = json.loads(next(out.glob("cases/A0/*.failed.json")).read_text())
+    assert record["status"] == MOMENTUM_STATUS and record["iterations"] == 0
+    assert "exceeds 0.984 m/s" in record["reason"] and record["failed_at_speed"] is None
+    run = json.loads((out / "index.json").read_text())["run"]
+    assert run["solves"] == 0 and run["builds"] == 0
+    grid = load_grid(grid_file)
+    write_tables(out, grid, scan(out, grid))
+    md = (out / "tables" / "objective_v1_slope0.md").read_text()
+    assert f"NA ({MOMENTUM_STATUS})" in md and f"NA ({MOMENTUM_STATUS}): decided before IPOPT" in md
 
 
 def _study(*args: str) -> subprocess.CompletedProcess:

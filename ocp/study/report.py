@@ -21,6 +21,7 @@ import numpy as np
 
 from exuchair.dynamics import dynamics
 from exuchair.fileio import atomic_write_text
+from ocp.momentum_bound import STATUS as MOMENTUM_STATUS
 from ocp.study.figures import write_figures
 from ocp.study.grid import Case, Condition, Grid
 from ocp.study.paper import (
@@ -35,6 +36,10 @@ from ocp.study.paper import (
 )
 from ocp.study.store import Entries, load_grid_from_index, load_result, scan
 
+NA_LEGEND = ("NA: not converged (IPOPT status, step where the continuation chain broke); "
+             f"NA ({MOMENTUM_STATUS}): decided before IPOPT, the speed is above the highest mean "
+             "speed the chair's momentum balance allows for this gear with the lever inside the EMA "
+             "grid's speed range (ocp/momentum_bound.py; bound and reason in the case's failure record).")
 QUANTITIES: dict[str, tuple[str, Callable, str]] = {
     "objective": ("objective J (Eq. 14)", lambda e: e.objective, "{:.5f}"),
     "duty_cycle": ("duty cycle t1/t2", lambda e: e.duty_cycle, "{:.3f}"),
@@ -91,8 +96,8 @@ def write_tables(out: Path, grid: Grid, entries: Entries) -> list[Path]:
             written.append(path)
             num = table_number(quantity, cond)
             title = f"{label}, {cond.label}" + (f" (layout of paper {num})" if num else "")
-            lines = [f"## {title}", "", "Bold: the gear ratio of lowest objective J in the row. NA: not "
-                     "converged (IPOPT status, step where the continuation chain broke).", "",
+            legend = "Bold: the gear ratio of lowest objective J in the row. " + NA_LEGEND
+            lines = [f"## {title}", "", legend, "",
                      "| " + " | ".join(header) + " |",
                      "| --- " + "| ---: " * len(grid.gears) + "|"]
             lines += ["| " + " | ".join(r) + " |" for r in md_rows]
@@ -114,7 +119,8 @@ def write_comparison(out: Path, grid: Grid, entries: Entries) -> Path | None:
     if not conds:
         return None
     lines = ["# Comparison with the paper's Tables 2-9", "",
-             "Each cell: ours / paper. NA: no convergence (ours: IPOPT status in tables.md).", ""]
+             "Each cell: ours / paper. NA: no convergence (ours: IPOPT status, or decided before IPOPT by "
+             "the momentum bound; legend in tables.md).", ""]
     summary = ["| table | condition | cells both converged | median ours/paper | min | max | "
                "NA ours only | NA paper only |", "| --- | --- | ---: | ---: | ---: | ---: | --- | --- |"]
     for quantity in QUANTITIES:

@@ -36,7 +36,9 @@ from ocp.continuation import (
     slope_steps,
     to_result,
 )
+from ocp.momentum_bound import STATUS as MOMENTUM_STATUS
 from ocp.problem import LeverOCP, Solution
+from ocp.study.decided import decided_cases
 from ocp.study.grid import Case, Condition, ConfigSpec, Grid
 from ocp.study.store import Record, entry_of, scan, store, write_index
 
@@ -70,6 +72,7 @@ class TaskResult:
     solves: int
     iterations: int = 0
     worker: str = ""
+    span: tuple[float, float] = (0.0, 0.0)  # wall-clock start and end of the task [s since the epoch]
 
 
 _CACHE: OrderedDict[tuple[int, str], LeverOCP] = OrderedDict()
@@ -98,6 +101,7 @@ def _ocp_for(spec: ConfigSpec) -> tuple[LeverOCP, float]:
 
 def run_task(task: Task) -> TaskResult:
     """Solve a task's steps in order, warm-starting each from the previous converged one."""
+    started = time.time()
     ocp, build_s = _ocp_for(task.spec)
     records: list[Record] = []
     solve_s, solves, iterations, final, failure = 0.0, 0, 0, None, None
@@ -125,7 +129,7 @@ def run_task(task: Task) -> TaskResult:
                 records.append(Record(Case(task.spec.name, task.gear, cond), None, failure[0],
                                       (failure[1], failure[2]), exc.solution.iterations))
     return TaskResult(task.tid, records, final, failure, build_s, solve_s, solves, iterations,
-                      f"{os.getpid()}:{threading.get_ident()}")
+                      f"{os.getpid()}:{threading.get_ident()}", (started, time.time()))
 
 
 def plan(grid: Grid, todo: set[Case]) -> list[Task]:
@@ -246,6 +250,7 @@ class Scheduler:
         self.build_s = 0.0
         self.iterations = 0
         self.profile: list[dict] = []  # per task: configuration, gear, steps, IPOPT iterations, time
+        self.started = time.time()  # the epoch of the tasks' spans in the profile
 
     def _remaining(self, key: str) -> int:
         return sum(1 for tid in self.ready if self.tasks[tid].spec.key == key)
@@ -300,7 +305,8 @@ class Scheduler:
                              t.steps[0].slope_deg], "last": [t.steps[-1].speed, t.steps[-1].slope_deg],
                              "solves": res.solves, "iterations": res.iterations,
                              "solve_s": round(res.solve_s, 3), "build_s": round(res.build_s, 3),
-                             "worker": res.worker, "failed": res.failure is not None})
+                             "worker": res.worker, "failed": res.failure is not None,
+                             "span_s": [round(t - self.started, 3) for t in res.span]})
 
     def run(self) -> None:
         """Until every task has run: dispatch, wait for one result, report it, release its children."""
@@ -339,9 +345,10 @@ def run_study(grid: Grid, out: Path, backend, progress: bool = True, log=print) 
     entries = scan(out, grid)
     all_cases = grid.cases()
     todo = {c for c in all_cases if c not in entries}
-    tasks = plan(grid, todo)
+    decided = decided_cases(grid, todo)
+    tasks = plan(grid, todo - set(decided))
     log(f"study: {len(all_cases)} cases, {len(entries)} already stored in {out}, {len(todo)} to solve "
-        f"in {len(tasks)} tasks on {backend.description}")
+        f"({len(decided)} decided NA before IPOPT) in {len(tasks)} tasks on {backend.description}")
     failed = sum(not e.ok for e in entries.values())
     bar = tqdm(total=len(todo), unit="case", disable=not progress, dynamic_ncols=True, file=sys.stderr)
     bar.set_postfix(failed=failed)
@@ -356,6 +363,8 @@ def run_study(grid: Grid, out: Path, backend, progress: bool = True, log=print) 
         bar.update(1)
         bar.set_postfix(failed=failed)
 
+    for case in sorted(decided, key=lambda c: (c.config, c.name)):
+        on_record(Record(case, None, MOMENTUM_STATUS, reason=decided[case]))
     sched = Scheduler(tasks, backend.slots, on_record)
     try:
         sched.run()

@@ -2,8 +2,9 @@
 
 ``cases/<config>/<case>.npz`` is the SPEC result file of a converged case (with the study key of
 its configuration in ``study_key``), ``<case>.failed.json`` the IPOPT status of the step that
-broke its chain; ``index.json`` / ``index.csv`` are rebuilt from those files. A file counts only
-if it validates and carries the key of the same configuration (parameters + EMA surface + mesh).
+broke its chain (or, for a case decided before IPOPT, its status and ``reason``); ``index.json``
+/ ``index.csv`` are rebuilt from those files. A file counts only if it validates and carries the
+key of the same configuration (parameters + EMA surface + mesh).
 """
 
 from __future__ import annotations
@@ -33,6 +34,7 @@ class Record:
     status: str = ""
     failed_at: tuple[float, float] | None = None  # (speed m/s, slope deg) of the failed step
     iterations: int = 0
+    reason: str = ""  # why the case was decided NA before IPOPT (ocp.study.decided), else ""
 
 
 def _jsonable(o: Any) -> Any:
@@ -50,6 +52,8 @@ def store(out: Path, rec: Record, key: str) -> None:
                 "failed_at_speed": rec.failed_at[0] if rec.failed_at else None,
                 "failed_at_slope_deg": rec.failed_at[1] if rec.failed_at else None,
                 "iterations": rec.iterations}
+        if rec.reason:
+            info["reason"] = rec.reason
         text = json.dumps(info, indent=1, default=_jsonable) + "\n"
         atomic_write_text(rec.case.path(out, failed=True), text)
 
