@@ -38,7 +38,7 @@ from ocp.problem import lever_range
 
 STATUS = "Exceeds_Momentum_Bound"  # NA status of a case decided before IPOPT
 MARGIN = 0.01  # relative: decide only when v > (1 + MARGIN) * bound
-GRID_POINTS = 201  # lever angles on which the bound is maximized (changes < 1e-5 at 401, tested)
+GRID_POINTS = 201  # lever angles of the maximization (the bound moves < 1e-4 at 801 points, tested)
 
 
 @dataclass(frozen=True)

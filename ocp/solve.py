@@ -15,6 +15,7 @@ from exuchair.ema import EMASurface, shipped_surface
 from exuchair.params import CONFIGURATIONS, MIN_NODES, Params, case_params
 from ocp.collocation import SCHEMES
 from ocp.continuation import ContinuationError, chain, run_chain, to_result
+from ocp.momentum_bound import exceeds, momentum_terms
 from ocp.problem import LeverOCP
 from ocp.transcription import GEAR_FREE_BOUNDS
 
@@ -70,6 +71,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     p, ema, nodes = setup(args.config, args.params, args.ema, args.nodes)
     t0 = time.perf_counter()
     ocp = LeverOCP(p.with_gear(gear if gear != "free" else p.transmission.gear), ema, nodes, args.scheme)
+    reason = None if gear == "free" else exceeds(momentum_terms(p, ema, args.slope), gear, args.speed)
+    if reason is not None:  # physics decides before IPOPT (ocp.momentum_bound)
+        print(f"python -m ocp.solve: error: no cycle reaches this speed: {reason}", file=sys.stderr)
+        return 1
     steps = chain(args.speed, args.slope)
     iterations = 0
 

@@ -48,3 +48,13 @@ def test_wrong_sign_ema_file(tmp_path):
     np.savez(bad, gamma=g, gamma_dot=gd, tau_ago=-np.ones((5, 7)), tau_ant=-np.ones((5, 7)))
     proc = _run("--config", "B2", "--gear", "1.75", "--speed", "1.0", "--ema", str(bad))
     assert proc.returncode == 2 and "tau_ago" in proc.stderr
+
+
+def test_speed_above_the_momentum_bound_exits_1_before_ipopt(tmp_path):
+    """B2 at i_r 0.5 cannot reach 1.5 m/s (bound 1.09 m/s): one line naming the bound, status 1,
+    no solve, no file."""
+    out = tmp_path / "result.npz"
+    proc = _run("--config", "B2", "--gear", "0.5", "--speed", "1.5", "-o", str(out))
+    lines = proc.stderr.strip().splitlines()
+    assert proc.returncode == 1 and len(lines) == 1 and "exceeds 1.086 m/s" in lines[0], proc.stderr
+    assert not out.exists()
