@@ -83,11 +83,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     check_distinct(args.output, args.plot)
     p, ema, nodes = setup(args.config, args.params, args.ema, args.nodes)
     t0 = time.perf_counter()
-    ocp = LeverOCP(p.with_gear(gear if gear != "free" else p.transmission.gear), ema, nodes, args.scheme)
     reason = None if gear == "free" else exceeds(momentum_terms(p, ema, args.slope), gear, args.speed)
     if reason is not None:  # physics decides before IPOPT (ocp.momentum_bound)
         print(f"python -m ocp.solve: error: no cycle reaches this speed: {reason}", file=sys.stderr)
         return 1
+    ocp = LeverOCP(p.with_gear(gear if gear != "free" else p.transmission.gear), ema, nodes, args.scheme)
     steps = chain(args.speed, args.slope)
     iterations = 0
 
