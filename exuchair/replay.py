@@ -336,13 +336,27 @@ def build_parser() -> argparse.ArgumentParser:
     return ap
 
 
+class _NoBar:
+    """The progress bar of a short replay: shows nothing (and needs no tqdm import, ~0.06 s)."""
+
+    n = 0.0
+
+    def update(self, _dt: float) -> None:
+        pass
+
+    def close(self) -> None:
+        pass
+
+
 def _progress_bar(steps: int, t_end: float):
     """A progress bar over the replay's simulated time [s] on stderr (only for long replays)."""
+    if steps <= PROGRESS_STEPS:
+        return _NoBar()
     from tqdm import tqdm
 
     return tqdm(total=round(t_end, 3), unit="s", desc="replay", file=sys.stderr, dynamic_ncols=True,
-                disable=steps <= PROGRESS_STEPS, bar_format="{desc}: {percentage:3.0f}% |{bar}| "
-                "{n:.1f}/{total:.1f} s simulated [{elapsed}<{remaining}]")
+                bar_format="{desc}: {percentage:3.0f}% |{bar}| {n:.1f}/{total:.1f} s simulated "
+                "[{elapsed}<{remaining}]")
 
 
 def main(argv: list[str] | None = None) -> int:
