@@ -48,13 +48,17 @@ def summary_text(r: Result, m: dict) -> str:
 # ---------------------------------------------------------------------- report
 
 
-def write_report(r: Result, rp: Replay, m: dict, out_dir: str | Path, title: str | None = None) -> Path:
-    """Markdown report with PNG overlays (OCP vs Exudyn) and the metric table; returns its path."""
+def write_report(r: Result, rp: Replay, m: dict, out_dir: str | Path, title: str | None = None,
+                 extra: tuple[str, dict[str, bytes]] = ("", {})) -> Path:
+    """Markdown report with PNG overlays (OCP vs Exudyn) and the metric table, then ``extra``
+    (Markdown and its PNG files by name, e.g. the shoulder-load section), all written together;
+    returns its path."""
     out = check_output_dir(out_dir, "report folder")
     from exuchair.replay_figures import forces_figure, overlay_figure  # matplotlib: only for reports
 
     figures = {out / "overlay.png": figure_png(overlay_figure(r, rp), dpi=110),
-               out / "forces.png": figure_png(forces_figure(r, rp), dpi=110)}
+               out / "forces.png": figure_png(forces_figure(r, rp), dpi=110),
+               **{out / name: png for name, png in extra[1].items()}}
     rows = [(k, m[k]) for k in m]
     table = "\n".join(f"| {k} | {_cell(v)} |" for k, v in rows)
     title = title or f"Exudyn replay: {r.config}, gear {r.gear:g}, {r.speed:g} m/s, slope {r.slope_deg:g} deg"
@@ -77,7 +81,7 @@ reaction forces over the cycle, chair frame (x forward, y up), both sides togeth
 | metric | value |
 | --- | --- |
 {table}
-"""
+{extra[0]}"""
     path = out / "REPORT.md"
     out.mkdir(parents=True, exist_ok=True)
     atomic_write_many({**figures, path: text.encode()})
