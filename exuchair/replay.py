@@ -40,7 +40,6 @@ from exuchair.excitation import Activations, FastSurface, hermite01
 from exuchair.exudyn_model import BODIES, CLUTCH_ENGAGED, JOINTS, ChairModel, MinimalState
 from exuchair.fileio import check_output_dir
 from exuchair.kinematics import KinematicsError
-from exuchair.loads_figures import report_section
 from exuchair.pitch_model import PitchChairModel
 from exuchair.pitch_report import (
     pitch_json,
@@ -391,6 +390,8 @@ def main(argv: list[str] | None = None) -> int:
     if args.pitch:
         return _print_pitch(r, rp, m, args)
     if args.report:
+        from exuchair.loads_figures import report_section  # DAS3 arm, scipy, matplotlib: reports only
+
         write_report(r, rp, m, args.report, extra=report_section(r, rp))
     if args.json:
         print(json.dumps({k: m[k] for k in JSON_KEYS}))
