@@ -1,10 +1,9 @@
 """Model parameters: frozen dataclasses, the paper's seven configurations, TOML/JSON I/O.
 
 Every value is SI (m, kg, kg m^2, s, N, rad) except where a field name ends in ``_deg``.
-Segment data for the 1.70 m / 70 kg user follow Winter (2009), *Biomechanics and Motor
-Control of Human Movement*, 4th ed., Table 4.1 (mass fraction, CoM location and radius of
-gyration per segment length; segment length per body height). Bilateral symmetry: masses and
-inertias of arm, forearm, lever and wheels are those of both sides together.
+Segment data for the 1.70 m / 70 kg user follow Winter (2009) (exuchair.anthropometry).
+Bilateral symmetry: masses and inertias of arm, forearm, lever and wheels are those of both
+sides together. Every value is checked on construction (exuchair.params_validation).
 
 This module imports neither CasADi nor OpenSim, so every process (including the OpenSim
 worker) can read a parameter set.
@@ -19,37 +18,13 @@ from dataclasses import asdict, dataclass, field, fields, is_dataclass, replace
 from pathlib import Path
 from typing import Any
 
+from exuchair.anthropometry import Segment, winter_forearm, winter_upper_arm
 from exuchair.fileio import atomic_write_text
+from exuchair.params_validation import MAX_NODES as MAX_NODES
+from exuchair.params_validation import MIN_NODES as MIN_NODES
+from exuchair.params_validation import ParameterError, check_value, validate
+from exuchair.presets import PRESETS
 from exuchair.seated_body import seated_body
-from exuchair.size_limits import OCP_NODES
-
-# Winter (2009) Table 4.1: (length / height, mass / body mass, CoM from proximal / length,
-# radius of gyration about CoM / length).
-WINTER_UPPER_ARM = (0.186, 0.028, 0.436, 0.322)
-WINTER_FOREARM_HAND = (0.146, 0.022, 0.682, 0.468)  # elbow to ulnar styloid; CoM of forearm+hand
-WINTER_HAND_LENGTH = 0.108  # wrist axis to knuckle II, / height
-WINTER_HAND_COM = 0.506  # hand CoM from the wrist, / hand length (taken as the grip centre)
-
-# Fewest collocation points per phase that a two-phase OCP can be transcribed with (bounds.nodes),
-# and the most on any machine; where an OCP is built, exuchair.size_limits.OCP_NODES also bounds
-# them by this machine's memory.
-MIN_NODES = 5
-MAX_NODES = OCP_NODES.hard_cap
-
-
-class ParameterError(ValueError):
-    """A parameter file or value that cannot describe a physical model."""
-
-
-@dataclass(frozen=True)
-class Segment:
-    """A rigid link: mass [kg], length [m] joint to joint, com [m] from the proximal joint
-    along the link, inertia [kg m^2] about the CoM (both sides together)."""
-
-    mass: float
-    length: float
-    com: float
-    inertia: float
 
 
 @dataclass(frozen=True)
@@ -84,11 +59,20 @@ class Wheelchair:
     axle_x: float = 0.05
     axle_y: float = -0.73
     rolling_resistance: float = 20.0
+    # R_w inside the equations of motion [m] (the lever-chair coupling while engaged and the
+    # wheels' rolling inertia); None: wheel_radius. The kinematic constraints always use
+    # wheel_radius. The published computation had 0.3048 m here and 0.30 m there (preset paper).
+    wheel_radius_eom: float | None = None
 
     @property
     def frame_mass(self) -> float:
         """Mass [kg] of the chair without its rear wheels."""
         return self.mass - self.wheel_mass
+
+    @property
+    def eom_radius(self) -> float:
+        """The wheel radius [m] of the equations of motion (wheel_radius_eom or wheel_radius)."""
+        return self.wheel_radius if self.wheel_radius_eom is None else self.wheel_radius_eom
 
 
 @dataclass(frozen=True)
@@ -96,7 +80,12 @@ class Lever:
     """Propulsion lever. ``pivot_x`` is L_ax, the pivot forward of the rear axle [m];
     ``pivot_y`` its height above the axle [m]; ``hand`` is L, the grip distance from the pivot
     [m]; ``com`` the lever CoM from the pivot [m]; ``inertia`` [kg m^2] is taken about the
-    pivot (paper Table 1: 0.14 kg m^2 matches a uniform 0.72 m rod about its end)."""
+    pivot (paper Table 1: 0.14 kg m^2 matches a uniform 0.72 m rod about its end).
+    ``hand_mass`` [kg] and ``hand_inertia`` [kg m^2, about the grip] are a second part of the
+    lever lumped at the grip, L from the pivot (none by default; the published computation
+    had 1.2 kg and 0.064 kg m^2 there, a 0.8 m rod centred on the hand). ``ema_hand`` [m] is
+    the L the EMA builder computes the surface for (lever grid, four-bar of the moment arms);
+    None: ``hand`` (the published A0 surface was built for 0.30 m, its OCP used 0.28 m)."""
 
     mass: float = 0.8
     inertia: float = 0.14
@@ -104,11 +93,22 @@ class Lever:
     pivot_x: float = 0.0
     pivot_y: float = 0.0
     hand: float = 0.5
+    hand_mass: float = 0.0
+    hand_inertia: float = 0.0
+    ema_hand: float | None = None
 
     @property
     def inertia_com(self) -> float:
         """Inertia about the lever's own CoM [kg m^2]: I_pivot - m c^2 (never below 0)."""
         return max(self.inertia - self.mass * self.com**2, 0.0)
+
+    def rigid_body(self) -> tuple[float, float, float]:
+        """Both parts as one body: mass [kg], CoM from the pivot [m], inertia about it [kg m^2]."""
+        m = self.mass + self.hand_mass
+        c = self.com if m == 0 else (self.mass * self.com + self.hand_mass * self.hand) / m
+        inertia = (self.inertia_com + self.mass * (self.com - c) ** 2
+                   + self.hand_inertia + self.hand_mass * (self.hand - c) ** 2)
+        return m, c, inertia
 
 
 @dataclass(frozen=True)
@@ -128,7 +128,13 @@ class Activation:
 
 @dataclass(frozen=True)
 class Bounds:
-    """Joint limits (Eq. 23) [deg], phase-duration bounds [s], collocation points per phase."""
+    """Joint limits (Eq. 23) [deg], phase-duration bounds [s], collocation points per phase.
+
+    Optional, for reproducing the published computation (None / 0: not applied):
+    ``propulsion_*`` / ``recovery_*`` [s] replace phase_min/phase_max for one phase;
+    ``lever_inset_deg`` [deg] narrows the EMA grid's lever range at each end;
+    ``lever_speed_max_deg`` [deg/s] bounds |gamma_dot| within the EMA grid's speed range.
+    """
 
     elbow_min_deg: float = 12.0
     elbow_max_deg: float = 138.0
@@ -137,6 +143,18 @@ class Bounds:
     phase_min: float = 0.1
     phase_max: float = 3.0
     nodes: int = 51
+    propulsion_min: float | None = None
+    propulsion_max: float | None = None
+    recovery_min: float | None = None
+    recovery_max: float | None = None
+    lever_inset_deg: float = 0.0
+    lever_speed_max_deg: float | None = None
+
+    def durations(self, phase: int) -> tuple[float, float]:
+        """Duration bounds [s] of phase 1 (propulsion) or 2 (recovery)."""
+        lo, hi = (self.propulsion_min, self.propulsion_max) if phase == 1 else \
+            (self.recovery_min, self.recovery_max)
+        return (self.phase_min if lo is None else lo), (self.phase_max if hi is None else hi)
 
     @property
     def alpha_range(self) -> tuple[float, float]:
@@ -212,23 +230,6 @@ class Params:
         return self.chair.frame_mass + self.user.trunk_mass
 
 
-def winter_upper_arm(height: float, mass: float) -> Segment:
-    """Upper arm of both sides from Winter (2009) Table 4.1."""
-    lf, mf, cf, rf = WINTER_UPPER_ARM
-    length = lf * height
-    m = 2.0 * mf * mass
-    return Segment(mass=m, length=length, com=cf * length, inertia=m * (rf * length) ** 2)
-
-
-def winter_forearm(height: float, mass: float) -> Segment:
-    """Forearm + hand of both sides, elbow to grip centre, from Winter (2009) Table 4.1."""
-    lf, mf, cf, rf = WINTER_FOREARM_HAND
-    forearm = lf * height
-    m = 2.0 * mf * mass
-    length = forearm + WINTER_HAND_COM * WINTER_HAND_LENGTH * height
-    return Segment(mass=m, length=length, com=cf * forearm, inertia=m * (rf * forearm) ** 2)
-
-
 def scaled_user(height: float, mass: float) -> User:
     """A user of another stature and mass with Winter's proportions."""
     return User(height, mass, winter_upper_arm(height, mass), winter_forearm(height, mass))
@@ -254,84 +255,31 @@ def configuration(name: str, base: Params | None = None) -> Params:
     pivot_x, hand, massless = CONFIGURATIONS[name]
     lever = replace(base.lever, pivot_x=pivot_x, hand=base.chair.handrim_radius if hand is None else hand)
     if massless:
-        lever = replace(lever, mass=0.0, inertia=0.0)
+        lever = replace(lever, mass=0.0, inertia=0.0, hand_mass=0.0, hand_inertia=0.0)
     return replace(base, lever=lever)
 
 
 def case_params(config: str, params_file: str | Path | None = None) -> Params:
-    """A configuration's parameters with an optional parameter file applied over them.
+    """A configuration's parameters with an optional parameter file applied over them, or
+    those of a built-in preset when ``params_file`` names one (e.g. "paper"; a file of that
+    name is read as "./paper").
 
     The file wins, so it can change even the configuration's pivot, hand distance or lever mass.
     """
+    if isinstance(params_file, str) and params_file in PRESETS:
+        return preset_params(params_file, config)
     p = configuration(config)
     return load_params(params_file, base=p) if params_file else p
 
 
-# ---------------------------------------------------------------- validation
-
-_MAY_BE_NEGATIVE = {"axle_x", "axle_y", "pivot_x", "pivot_y", "shoulder_min_deg", "com", "trunk_com_x",
-                    "trunk_com_y", "frame_com_x", "frame_com_y"}
-_MAY_BE_ZERO = {"mass", "inertia", "com", "rolling_resistance", "wheel_mass", "wheel_inertia",
-                "gravity", "pivot_x", "pivot_y", "t_act", "t_deact", "elbow_min_deg", "trunk_inertia",
-                "frame_inertia", "caster_mass", "caster_damping"}
-
-
-def _check_value(key: str, value: Any) -> None:
-    name = key.rsplit(".", 1)[-1]
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ParameterError(f"parameter {key}: expected a number, got {value!r}")
-    try:
-        finite = math.isfinite(value)
-    except OverflowError:  # an integer too large for a float
-        finite = False
-    if not finite:
-        raise ParameterError(f"parameter {key}: must be finite, got {value!r}")
-    if name in _MAY_BE_NEGATIVE:
-        return
-    if value < 0 or (value == 0 and name not in _MAY_BE_ZERO):
-        bound = ">= 0" if name in _MAY_BE_ZERO else "> 0"
-        raise ParameterError(f"parameter {key}: must be {bound}, got {value!r}")
-
-
-def _walk(obj: Any, prefix: str = ""):
-    for f in fields(obj):
-        value = getattr(obj, f.name)
-        key = f"{prefix}{f.name}"
-        if is_dataclass(value):
-            yield from _walk(value, key + ".")
-        else:
-            yield key, value
-
-
-def validate(p: Params) -> None:
-    """Raise ParameterError naming the first non-physical value of ``p``."""
-    for key, value in _walk(p):
-        _check_value(key, value)
-    b, u, c = p.bounds, p.user, p.chair
-    if b.elbow_min_deg >= b.elbow_max_deg or b.elbow_max_deg > 180.0:
-        raise ParameterError("parameter bounds.elbow_*_deg: need 0 <= min < max <= 180")
-    if b.shoulder_min_deg >= b.shoulder_max_deg:
-        raise ParameterError("parameter bounds.shoulder_*_deg: need min < max")
-    if b.phase_min >= b.phase_max:
-        raise ParameterError("parameter bounds.phase_*: need phase_min < phase_max")
-    if not MIN_NODES <= b.nodes <= MAX_NODES or int(b.nodes) != b.nodes:
-        raise ParameterError(f"parameter bounds.nodes: need an integer in [{MIN_NODES}, {MAX_NODES}], "
-                             f"got {b.nodes!r}")
-    if c.wheel_mass > c.mass:
-        raise ParameterError("parameter chair.wheel_mass: exceeds chair.mass (which includes the wheels)")
-    if u.trunk_mass <= 0:
-        raise ParameterError("parameter user.mass: arms weigh more than the whole body")
-    if p.pitch.caster_mass > c.frame_mass:
-        raise ParameterError("parameter pitch.caster_mass: exceeds the frame (chair.mass - chair.wheel_mass)")
-    lv = p.lever
-    if lv.inertia < lv.mass * lv.com**2 - 1e-12:
-        raise ParameterError("parameter lever.inertia: below mass * com^2, but it is taken about the pivot")
-    for seg in ("upper_arm", "forearm"):
-        s = getattr(u, seg)
-        if s.com < 0:
-            raise ParameterError(f"parameter user.{seg}.com: must be >= 0 (measured from the proximal joint)")
-        if s.com > s.length:
-            raise ParameterError(f"parameter user.{seg}.com: lies beyond the segment length")
+def preset_params(name: str, config: str) -> Params:
+    """Parameters of configuration ``config`` under the built-in preset ``name``
+    (exuchair.presets): its common table, then the configuration, then its table for it."""
+    if name not in PRESETS:
+        raise ParameterError(f"unknown preset {name!r}; choose one of {', '.join(PRESETS)}")
+    common, by_config = PRESETS[name]
+    p = configuration(config, from_dict(common))
+    return from_dict(by_config.get(config, {}), base=p)
 
 
 # ---------------------------------------------------------------- file I/O
@@ -349,9 +297,14 @@ def to_json(p: Params) -> str:
 
 def ocp_json(p: Params) -> str:
     """JSON text of every value the level models use: all but the ``pitch`` group (a study's
-    fingerprint, so that changing a caster does not invalidate solved cases)."""
+    fingerprint, so that changing a caster does not invalidate solved cases), and without the
+    values added for the paper preset while they are off (fingerprints from before them hold)."""
     d = to_dict(p)
     d.pop("pitch")
+    for key in _ADDED_OFF:
+        table, name = key.split(".")
+        if d[table][name] in (None, 0.0):
+            del d[table][name]
     return json.dumps(d, sort_keys=True)
 
 
@@ -366,8 +319,8 @@ def from_dict(data: dict[str, Any], base: Params | None = None) -> Params:
     user = data.get("user") if isinstance(data, dict) else None
     if isinstance(user, dict) and {"height", "mass"} & user.keys():
         height, mass = user.get("height", base.user.height), user.get("mass", base.user.mass)
-        _check_value("user.height", height)
-        _check_value("user.mass", mass)
+        check_value("user.height", height)
+        check_value("user.mass", mass)
         user = scaled_user(float(height), float(mass))
         tx, ty, ti = _trunk(user, base.chair)
         trunk = replace(base.pitch, trunk_com_x=tx, trunk_com_y=ty, trunk_inertia=ti)
@@ -381,13 +334,20 @@ def _keys(data: Any, prefix: str = "") -> set[str]:
     return set().union(*(_keys(v, f"{prefix}{k}.") for k, v in data.items())) if data else set()
 
 
+# Added for the paper preset (issue 13), off by default: absent from files written before them,
+# which did not apply them, so a complete dict may lack them.
+_ADDED_OFF = {"chair.wheel_radius_eom", "lever.hand_mass", "lever.hand_inertia", "lever.ema_hand",
+              "bounds.propulsion_min", "bounds.propulsion_max", "bounds.recovery_min", "bounds.recovery_max",
+              "bounds.lever_inset_deg", "bounds.lever_speed_max_deg"}
+
+
 def from_complete_dict(data: dict[str, Any]) -> Params:
     """Parameter set from a dict that gives every value explicitly (as a result file stores
-    it); unknown, missing or non-physical values raise ParameterError naming the key. The
-    ``pitch`` table may be absent as a whole (files written before the pitch model existed):
-    its defaults apply, which no level model reads."""
+    it; values added later and off by default may be absent); unknown, missing or non-physical
+    values raise ParameterError naming the key. The ``pitch`` table may be absent as a whole
+    (files written before the pitch model existed): its defaults apply, which no level model reads."""
     p = from_dict(data)
-    missing = sorted(_keys(to_dict(p)) - _keys(data))
+    missing = sorted(_keys(to_dict(p)) - _keys(data) - _ADDED_OFF)
     if isinstance(data, dict) and "pitch" not in data:
         missing = [k for k in missing if not k.startswith("pitch.")]
     if missing:
@@ -408,9 +368,9 @@ def _merge(obj: Any, data: Any, prefix: str) -> Any:
         if is_dataclass(current):
             changes[key] = _merge(current, value, f"{prefix}{key}.")
         else:
-            _check_value(prefix + key, value)
+            check_value(prefix + key, value)
             as_int = isinstance(current, int) and float(value).is_integer()
-            changes[key] = int(value) if as_int else float(value)
+            changes[key] = None if value is None else int(value) if as_int else float(value)
     try:
         return replace(obj, **changes)
     except ParameterError:
@@ -434,7 +394,7 @@ def load_params(path: str | Path, base: Params | None = None) -> Params:
 
 
 def _toml_lines(data: dict[str, Any], prefix: str = "") -> list[str]:
-    lines = [f"{k} = {json.dumps(v)}" for k, v in data.items() if not isinstance(v, dict)]
+    lines = [f"{k} = {json.dumps(v)}" for k, v in data.items() if not isinstance(v, dict) and v is not None]
     for k, v in data.items():
         if isinstance(v, dict):
             lines += ["", f"[{prefix}{k}]"] + _toml_lines(v, f"{prefix}{k}.")

@@ -276,7 +276,7 @@ class PitchChairModel(ChairModel):
         """Slip i_r R_w gamma_dot - R_w omega_rel [m/s], rotations relative to the chassis."""
         w, lv, c = (mbs.GetNodeOutput(self.node[n], OVT.Coordinates_t)[2]
                     for n in ("wheel", "lever", "chassis"))
-        return self.coupled_speed(c - lv) - self.params.chair.wheel_radius * (c - w)
+        return self.coupled_speed(c - lv) - self.params.chair.eom_radius * (c - w)
 
     def minimal_accelerations(self, data: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
         """gamma_ddot (relative to the chassis) [rad/s^2] and the axle's x_ddot [m/s^2]."""
@@ -300,7 +300,7 @@ class PitchChairModel(ChairModel):
     def constraint_violation(self, q: np.ndarray) -> np.ndarray:
         """Largest position-level constraint violation [m] per sample: joints, support, rolling."""
         q = np.atleast_2d(q)
-        R, c = self.params.chair.wheel_radius, self.params.chair
+        R, c = self.params.chair.eom_radius, self.params.chair
         parts = [np.linalg.norm(a - b, axis=1) for a, b in self.joint_positions(q).values()]
         parts += [np.abs(q[:, 4] - c.axle_y), np.abs(q[:, 3] + R * q[:, 5] + self.rolling_offset)]
         return np.max(np.stack(parts), axis=0)

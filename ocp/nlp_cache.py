@@ -3,13 +3,13 @@
 Building the NLP of ``ocp.derivatives`` (per-point derivative functions, their generated code
 to find the compiled libraries, the symbolic assembly of Hessian and Jacobian) takes ~0.5 s;
 loading its CasADi serialization ~0.1 s, and the loaded functions compute the same numbers bit
-for bit (tested). A file is keyed by everything the functions are built from: the transcription
-(its constraint rows and decision vector, which follow from parameters, EMA surface, mesh and
-scheme), the parameters and surface themselves, CasADi's version, the compile flags and the
-source of every module that writes the functions, so a code change never loads an old build.
-Files are written atomically with a SHA-256 of their payload; one that does not verify or does
-not load (e.g. its compiled libraries were removed) is rebuilt and replaced. They live beside
-the compiled libraries ($EXUCHAIR_JIT_CACHE, ``ocp.derivatives.cache_dir``).
+for bit (tested). A file is keyed by everything the functions are built from: the parameters
+(but the default gear ratio, which the NLP takes as a decision variable: tested), the EMA
+surface, mesh and scheme, CasADi's version, the compile flags and the source of every module
+of ``exuchair`` and ``ocp``, so a code change never loads an old build. Files are written
+atomically with a SHA-256 of their payload; one that does not verify or does not load (e.g. its
+compiled libraries were removed) is rebuilt and replaced. They live beside the compiled
+libraries ($EXUCHAIR_JIT_CACHE, ``ocp.derivatives.cache_dir``), about 7 MB each.
 """
 
 from __future__ import annotations
@@ -29,10 +29,9 @@ from ocp.derivatives import COMPILE_FLAGS, cache_dir, compiled_nlp
 from ocp.transcription import Transcription
 
 MAGIC = b"exuchair-nlp-cache 1\n"
-# Modules whose code decides the functions (dynamics, EMA spline, kinematics, transcription,
-# derivatives) and this file's format.
-SOURCE_MODULES = ("exuchair.dynamics", "exuchair.kinematics", "exuchair.ema", "exuchair.params",
-                  "ocp.collocation", "ocp.transcription", "ocp.derivatives", "ocp.problem", "ocp.nlp_cache")
+# The code the functions are built by: every module of these packages (a change anywhere costs
+# one rebuild; a list of the modules that matter would go stale when one is added).
+SOURCE_PACKAGES = ("exuchair", "ocp")
 NLP_FUNCTIONS = ("nlp", "hess_lag", "jac_g", "grad_f")
 FIXED_OPTIONS = {"calc_lam_p": False, "no_nlp_grad": True}
 
@@ -49,9 +48,10 @@ class BuiltNLP(NamedTuple):
 
 def _source_digest() -> bytes:
     h = hashlib.sha256()
-    for name in SOURCE_MODULES:
-        spec = importlib.util.find_spec(name)
-        h.update(name.encode() + b"\0" + Path(spec.origin).read_bytes())
+    for name in SOURCE_PACKAGES:
+        root = Path(importlib.util.find_spec(name).origin).parent
+        for path in sorted(root.rglob("*.py")):
+            h.update(path.relative_to(root.parent).as_posix().encode() + b"\0" + path.read_bytes())
     return h.digest()
 
 

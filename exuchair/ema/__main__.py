@@ -7,6 +7,8 @@
     build ... --model upper_limb        the 15-unit teaching model
     build ... --model FILE [--shoulder NAME --elbow NAME]   any OpenSim model
     build ... --params FILE             the user (and chair, lever) of a parameter file
+    build --all --params paper          a built-in preset's geometry (exuchair.presets), into
+                                        exuchair/data/paper/ (the preset's shipped surfaces)
     build ... --girdle fixed            DAS3 with the shoulder girdle held neutral (no rhythm)
     build ... --isometric               write tau(gamma, gamma_dot) := tau(gamma, 0)
     plot FILE [-o PNG] [--isometric]    both surfaces over (gamma, gamma_dot) and their slices
@@ -35,6 +37,7 @@ from exuchair.ema.plots import capacity_summary, compare_surfaces, plot_comparis
 from exuchair.fileio import check_output_dir, check_output_file
 from exuchair.musculoskeletal import DEFAULT_MODEL, ELBOW, SHOULDER
 from exuchair.params import CONFIGURATIONS, Wheelchair, case_params
+from exuchair.presets import PRESETS
 from exuchair.size_limits import EMA_AXIS_POINTS, EMA_GRID_POINTS, REPEATS, check
 
 PROG = "python -m exuchair.ema"
@@ -52,13 +55,14 @@ def _parser() -> argparse.ArgumentParser:
     b.add_argument("-o", "--output", help="output .npz for --config (default ./ema_CONFIG.npz), in an "
                    "existing folder")
     b.add_argument("--out-dir", help="output folder for --all, created if missing (default: the shipped "
-                   "exuchair/data)")
+                   "exuchair/data, or exuchair/data/PRESET for --params PRESET)")
     b.add_argument("--model", default="das3",
                    help=f"{' or '.join(MODELS)} (shipped; default das3) or an OpenSim .osim file")
     b.add_argument("--shoulder",
                    help=f"shoulder flexion coordinate of a two-coordinate model (default {SHOULDER})")
     b.add_argument("--elbow", help=f"elbow flexion coordinate of a two-coordinate model (default {ELBOW})")
-    b.add_argument("--params", help="parameter file (TOML/JSON) applied over each configuration")
+    b.add_argument("--params", help="parameter file (TOML/JSON) applied over each configuration, or a "
+                   f"built-in preset ({', '.join(PRESETS)})")
     b.add_argument("--girdle", choices=GIRDLES, default=GIRDLES[0],
                    help="DAS3's shoulder girdle: de Groot & Brand rhythm (default) or held neutral")
     b.add_argument("--isometric", action="store_true", help="drop the force-velocity dependence")
@@ -132,7 +136,9 @@ def _build(args) -> int:
     if args.all:
         if args.output:
             raise UsageError("-o is for --config; use --out-dir with --all")
-        out_dir = check_output_dir(args.out_dir, "--out-dir") if args.out_dir else DATA_DIR
+        # a built-in preset's surfaces go next to the default ones, in exuchair/data/<preset>/
+        out_dir = check_output_dir(args.out_dir, "--out-dir") if args.out_dir else \
+            DATA_DIR / args.params if args.params in PRESETS else DATA_DIR
         case_params(next(iter(CONFIGURATIONS)), args.params)  # a bad file fails before any build
         out_dir.mkdir(parents=True, exist_ok=True)
         paths = build_all(out_dir, args.model, args.shoulder, args.elbow, args.isometric, args.params,

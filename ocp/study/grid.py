@@ -29,13 +29,15 @@ from exuchair.params import (
     configuration,
     from_dict,
     ocp_json,
+    preset_params,
     to_json,
 )
+from exuchair.presets import PRESETS
 from exuchair.size_limits import OCP_NODES, check
-from ocp.problem import lever_range
+from ocp.problem import lever_range, lever_speed_range
 from ocp.study.paper import PAPER_GEARS, PAPER_LEVEL_SPEEDS, PAPER_SLOPES
 
-GRID_KEYS = {"configurations", "gears", "speeds", "slopes", "params", "ema", "nodes", "isometric"}
+GRID_KEYS = {"configurations", "gears", "speeds", "slopes", "params", "ema", "nodes", "isometric", "preset"}
 
 
 @dataclass(frozen=True, eq=False)
@@ -120,22 +122,25 @@ def _number(value: Any, what: str) -> float:
 
 
 def make_spec(name: str, overrides: dict | None, ema_file: str | Path | None, nodes: int | None,
-              isometric: bool, max_iter: int | None = None) -> ConfigSpec:
-    """Validated configuration: parameters, EMA surface, and the lever range they leave (Eq. 23)."""
-    p = configuration(name)  # an unknown name raises ParameterError, reported as one line
+              isometric: bool, max_iter: int | None = None, preset: str | None = None) -> ConfigSpec:
+    """Validated configuration: parameters (a built-in preset's, if named, else the defaults'),
+    EMA surface (the preset's shipped one), and the lever range they leave (Eq. 23)."""
+    # an unknown name raises ParameterError, reported as one line
+    p = preset_params(preset, name) if preset else configuration(name)
     if overrides:
         try:
             p = from_dict(overrides, base=p)
         except ParameterError as exc:
             raise UsageError(f"grid: {name}: {exc}") from None
     try:
-        ema = EMASurface.load(ema_file) if ema_file else shipped_surface(name)
+        ema = EMASurface.load(ema_file) if ema_file else shipped_surface(name, preset)
     except FileFormatError as exc:
         raise UsageError(f"grid: {name}: {exc}") from None
     if isometric:
         ema = EMASurface.from_arrays(ema.isometric().to_arrays())  # drop the cached CasADi function
     try:
-        lever_range(p, ema)  # Eq. 23: the check the OCP build makes, before any solve
+        lever_range(p, ema)  # Eq. 23: the checks the OCP build makes, before any solve
+        lever_speed_range(p, ema)
     except ValueError as exc:  # KinematicsError included
         raise UsageError(f"grid: {name}: {exc}") from None
     key = _surface_key(ocp_json(p), ema, nodes, max_iter)  # the pitch model's values do not change a case
@@ -143,12 +148,13 @@ def make_spec(name: str, overrides: dict | None, ema_file: str | Path | None, no
 
 
 def spec_grid(isometric: bool = False, configs: Sequence[str] | None = None,
-              max_iter: int | None = None) -> Grid:
-    """The SPEC grid, the paper's (Sec. 2.4): 7 configurations x 8 gears x 4 conditions = 224 cases."""
+              max_iter: int | None = None, preset: str | None = None) -> Grid:
+    """The SPEC grid, the paper's (Sec. 2.4): 7 configurations x 8 gears x 4 conditions = 224 cases,
+    with a built-in parameter preset (and its shipped EMA surfaces) when ``preset`` names one."""
     names = list(configs or CONFIGURATIONS)
     conds = tuple(Condition(v, 0.0) for v in PAPER_LEVEL_SPEEDS)
     conds += tuple(Condition(v, s) for v, s in PAPER_SLOPES)
-    specs = {n: make_spec(n, None, None, None, isometric, max_iter) for n in names}
+    specs = {n: make_spec(n, None, None, None, isometric, max_iter, preset) for n in names}
     return Grid(specs, PAPER_GEARS, conds, isometric)
 
 
@@ -211,6 +217,16 @@ def _conditions(data: dict) -> list[Condition]:
     return conds
 
 
+def _preset(data: dict, preset: str | None) -> str | None:
+    """The grid's built-in parameter preset (file key ``preset`` or the command line's)."""
+    named = data.get("preset", preset)
+    if named is not None and (not isinstance(named, str) or named not in PRESETS):
+        raise UsageError(f"grid: preset must be one of {', '.join(PRESETS)}, got {named!r}")
+    if preset is not None and named != preset:
+        raise UsageError(f"grid: the file names preset {named!r}, the command line {preset!r}")
+    return named
+
+
 def _model_options(data: dict, names: list[str]) -> tuple[int | None, dict, dict[str, str], bool]:
     """nodes, parameter overrides, EMA files per configuration, isometric flag."""
     nodes = data.get("nodes")
@@ -233,7 +249,8 @@ def _model_options(data: dict, names: list[str]) -> tuple[int | None, dict, dict
     return nodes, overrides, ema_files, iso
 
 
-def load_grid(path: str | Path, isometric: bool = False, max_iter: int | None = None) -> Grid:
+def load_grid(path: str | Path, isometric: bool = False, max_iter: int | None = None,
+              preset: str | None = None) -> Grid:
     """Read and validate a TOML grid file completely (before any solve). Keys:
 
     configurations = ["A0", "B2"]            # names of paper Fig. 2
@@ -242,6 +259,8 @@ def load_grid(path: str | Path, isometric: bool = False, max_iter: int | None = 
     slopes = [{speed = 0.5, slope = 4.0}]    # uphill conditions [m/s, deg]
     nodes  = 51                              # collocation points per phase (optional)
     isometric = false                        # EMA surfaces without force-velocity dependence
+    preset = "paper"                         # built-in parameter preset (exuchair.presets) and
+                                             # its shipped EMA surfaces (optional)
     [params]                                 # overrides for every configuration (params-file keys)
     user = {mass = 80.0}
     [ema]                                    # configuration -> EMA file; others: shipped surface
@@ -253,8 +272,9 @@ def load_grid(path: str | Path, isometric: bool = False, max_iter: int | None = 
     conds = _conditions(data)
     nodes, overrides, ema_files, iso = _model_options(data, names)
     iso = iso or isometric
+    named = _preset(data, preset)
     specs = {}
     for n in names:
         f = ema_files.get(n)
-        specs[n] = make_spec(n, overrides, (path.parent / f) if f else None, nodes, iso, max_iter)
+        specs[n] = make_spec(n, overrides, (path.parent / f) if f else None, nodes, iso, max_iter, named)
     return Grid(specs, tuple(gears), tuple(conds), iso)

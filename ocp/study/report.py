@@ -14,7 +14,6 @@ import csv
 import io
 import json
 import math
-from collections.abc import Callable
 from functools import partial
 from pathlib import Path
 
@@ -22,54 +21,20 @@ import numpy as np
 
 from exuchair.dynamics import dynamics
 from exuchair.fileio import atomic_write_text
-from ocp.momentum_bound import STATUS as MOMENTUM_STATUS
+from ocp.study.cells import NA_LEGEND, QUANTITIES, best_gear, cell, fmt
+from ocp.study.comparison import write_comparison
 from ocp.study.figures import write_figures
 from ocp.study.grid import Case, Condition, Grid
 from ocp.study.paper import (
     FIG_GEAR,
     FIG_SPEED,
     PAPER_BEST_GEAR_B2,
-    PAPER_CONDITIONS,
     cond_key,
     layout,
     markdown_table,
-    paper_best_gear,
-    paper_value,
     table_number,
 )
 from ocp.study.store import Entries, load_grid_from_index, load_result, scan
-
-NA_LEGEND = ("NA: not converged (IPOPT status, step where the continuation chain broke); "
-             f"NA ({MOMENTUM_STATUS}): decided before IPOPT, the speed is above the highest mean "
-             "speed the chair's momentum balance allows for this gear with the lever inside the EMA "
-             "grid's speed range (ocp/momentum_bound.py; bound and reason in the case's failure record).")
-QUANTITIES: dict[str, tuple[str, Callable, str]] = {
-    "objective": ("objective J (Eq. 14)", lambda e: e.objective, "{:.5f}"),
-    "duty_cycle": ("duty cycle t1/t2", lambda e: e.duty_cycle, "{:.3f}"),
-}
-
-
-def cell(entries: Entries, case: Case, quantity: str) -> tuple[float | None, str]:
-    """(value, text) of one table cell: a number, or NA with the solver status."""
-    e = entries.get(case)
-    if e is None:
-        return None, "missing"
-    if not e.ok:
-        at = f" at {e.failed_at}" if e.failed_at else ""
-        return None, f"NA ({e.status}{at})"
-    value = QUANTITIES[quantity][1](e)
-    return value, QUANTITIES[quantity][2].format(value)
-
-
-def best_gear(entries: Entries, grid: Grid, config: str,
-              cond: Condition) -> tuple[float | None, float | None]:
-    """Gear ratio of the lowest objective over the grid's gears, and that objective."""
-    vals = [(cell(entries, Case(config, g, cond), "objective")[0], g) for g in grid.gears]
-    vals = [(v, g) for v, g in vals if v is not None]
-    if not vals:
-        return None, None
-    v, g = min(vals)
-    return g, v
 
 
 def _text(entries: Entries, cond: Condition, quantity: str, best: dict | None, config: str, g: float) -> str:
@@ -108,60 +73,6 @@ def write_tables(out: Path, grid: Grid, entries: Entries) -> list[Path]:
     atomic_write_text(out / "tables.md", "\n".join(md_all))
     written.append(out / "tables.md")
     return written
-
-
-def _fmt(v: float | None, f: str = "{:.5f}") -> str:
-    return "NA" if v is None else f.format(v)
-
-
-def write_comparison(out: Path, grid: Grid, entries: Entries) -> Path | None:
-    """``comparison.md``: every cell as ours / paper, the ratio statistics, optimal gears."""
-    conds = [c for c in grid.conditions if cond_key(c) in PAPER_CONDITIONS]
-    if not conds:
-        return None
-    lines = ["# Comparison with the paper's Tables 2-9", "",
-             "Each cell: ours / paper. NA: no convergence (ours: IPOPT status, or decided before IPOPT by "
-             "the momentum bound; legend in tables.md).", ""]
-    summary = ["| table | condition | cells both converged | median ours/paper | min | max | "
-               "NA ours only | NA paper only |", "| --- | --- | ---: | ---: | ---: | ---: | --- | --- |"]
-    for quantity in QUANTITIES:
-        fmt = QUANTITIES[quantity][2]
-        for cond in conds:
-            num = table_number(quantity, cond)
-            lines += [f"## {num}: {QUANTITIES[quantity][0]}, {cond.label}", "",
-                      "| Configuration | " + " | ".join(f"ir={g:g}" for g in grid.gears) + " |",
-                      "| --- " + "| ---: " * len(grid.gears) + "|"]
-            ratios, ours_na, paper_na = [], [], []
-            for config in grid.specs:
-                cells = []
-                for g in grid.gears:
-                    ours, _ = cell(entries, Case(config, g, cond), quantity)
-                    ref = paper_value(quantity, cond, config, g)
-                    cells.append(f"{_fmt(ours, fmt)} / {_fmt(ref, fmt)}")
-                    if ours is not None and ref is not None:
-                        ratios.append(ours / ref)
-                    elif ours is None and ref is not None:
-                        ours_na.append(f"{config} {g:g}")
-                    elif ref is None and ours is not None:
-                        paper_na.append(f"{config} {g:g}")
-                lines.append(f"| {config} | " + " | ".join(cells) + " |")
-            lines.append("")
-            r = np.array(ratios) if ratios else np.array([math.nan])
-            summary.append(f"| {num} | {cond.label} | {len(ratios)} | {np.median(r):.3f} | {r.min():.3f} | "
-                           f"{r.max():.3f} | {', '.join(ours_na) or '-'} | {', '.join(paper_na) or '-'} |")
-    gears = ["", "## Optimal gear ratio per configuration (lowest objective), ours / paper", "",
-             "| Configuration | " + " | ".join(c.label for c in conds) + " |",
-             "| --- " + "| --- " * len(conds) + "|"]
-    for config in grid.specs:
-        row = []
-        for cond in conds:
-            g, _ = best_gear(entries, grid, config, cond)
-            pg = paper_best_gear(config, cond)
-            row.append(f"{_fmt(g, '{:g}')} / {_fmt(pg, '{:g}')}")
-        gears.append(f"| {config} | " + " | ".join(row) + " |")
-    text = "\n".join(lines[:4] + ["## Summary", ""] + summary + gears + [""] + lines[4:])
-    atomic_write_text(out / "comparison.md", text + "\n")
-    return out / "comparison.md"
 
 
 def _groups(grid: Grid) -> dict[str, list[str]]:
@@ -238,7 +149,7 @@ def _best_gear_b2(grid: Grid, entries: Entries, conds: list[Condition]) -> list[
     for cond in conds:
         g, v = best_gear(entries, grid, "B2", cond)
         ref = PAPER_BEST_GEAR_B2.get(cond_key(cond), "-")
-        parts.append(f"{cond.label}: {_fmt(g, '{:g}')} (J {_fmt(v)}; paper {ref})")
+        parts.append(f"{cond.label}: {fmt(g, '{:g}')} (J {fmt(v)}; paper {ref})")
     return ["- **Best gear of B2** (rises with speed, falls on the slope): " + "; ".join(parts) + "."]
 
 
@@ -381,7 +292,7 @@ def write_versus(out: Path, grid: Grid, entries: Entries, other_dir: Path) -> Pa
             ga, _ = best_gear(entries, grid, config, cond)
             gb, _ = best_gear(other, other_grid, config, cond)
             if ga != gb:
-                moved.append(f"{config} {_fmt(gb, '{:g}')}->{_fmt(ga, '{:g}')}")
+                moved.append(f"{config} {fmt(gb, '{:g}')}->{fmt(ga, '{:g}')}")
         c = np.array(ch) if ch else np.array([math.nan])
         lines.append(f"| {cond.label} | {len(ch)} | {np.median(c):+.1f} % | {c.min():+.1f} % | "
                      f"{c.max():+.1f} % | {', '.join(moved) or 'none'} |")
@@ -390,7 +301,7 @@ def write_versus(out: Path, grid: Grid, entries: Entries, other_dir: Path) -> Pa
         for cond in grid.conditions:
             ga, ja = best_gear(entries, grid, config, cond)
             gb, jb = best_gear(other, other_grid, config, cond)
-            row.append(f"{_fmt(ga, '{:g}')} ({_fmt(ja)}) / {_fmt(gb, '{:g}')} ({_fmt(jb)})")
+            row.append(f"{fmt(ga, '{:g}')} ({fmt(ja)}) / {fmt(gb, '{:g}')} ({fmt(jb)})")
         detail.append(f"| {config} | " + " | ".join(row) + " |")
     na_a = sum(not e.ok for e in entries.values())
     na_b = sum(not e.ok for e in other.values())
