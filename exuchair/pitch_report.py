@@ -12,9 +12,9 @@ import json
 import math
 from dataclasses import replace
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-from matplotlib.figure import Figure
 
 from exuchair.fileio import atomic_write_many, check_output_dir, figure_png
 from exuchair.params import ParameterError, load_params, ocp_json
@@ -22,6 +22,9 @@ from exuchair.pitch_model import HeldChair
 from exuchair.pitch_statics import statics, tipping_slope
 from exuchair.replay_series import Replay
 from exuchair.result import Result
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 PITCH_JSON_KEYS = ("caster_static_N", "caster_min_N", "caster_min_share", "caster_min_time_s", "lifts",
                    "lift_time_s", "touchdown_time_s", "lift_duration_s", "tipped_over_time_s",
@@ -160,6 +163,8 @@ def pitch_json(m: dict) -> str:
 
 def pitch_figure(r: Result, rp: Replay, m: dict) -> Figure:
     """Pitch angle, caster and rear normal forces, and gamma against the OCP's nodes."""
+    from matplotlib.figure import Figure  # matplotlib only where a figure is drawn (start-up)
+
     fig = Figure(figsize=(7.5, 8.5))
     axs = fig.subplots(4, 1, sharex=True)
     s = rp.series

@@ -31,17 +31,15 @@ from pathlib import Path
 import exudyn as exu
 import exudyn.solver as exu_solver
 import numpy as np
-from scipy.interpolate import CubicHermiteSpline
 
 from exuchair import interrupt
 from exuchair.caster import CasterContact, ContactLogic, install_switches
 from exuchair.cli import Parser, UsageError, run
 from exuchair.clutch import ClutchLogic, OneWayClutch
-from exuchair.excitation import Activations, FastSurface
+from exuchair.excitation import Activations, FastSurface, hermite01
 from exuchair.exudyn_model import BODIES, CLUTCH_ENGAGED, JOINTS, ChairModel, MinimalState
 from exuchair.fileio import check_output_dir
 from exuchair.kinematics import KinematicsError
-from exuchair.loads_figures import report_section
 from exuchair.pitch_model import PitchChairModel
 from exuchair.pitch_report import (
     pitch_json,
@@ -107,7 +105,8 @@ def replay(r: Result, cycles: int = 1, options: SolverOptions | None = None,
     check(REPLAY_STEPS, n_steps, "", what=f"a replay of {n_steps} steps")
     t_end = n_steps * opt.step  # integrate over whole steps; metrics interpolate at t2
     act = Activations(r, t_end, opt.step)
-    model, clutch, caster, calls = _model_with_clutch(r, act, opt, pitch)
+    surface = FastSurface(r.ema)
+    model, clutch, caster, calls = _model_with_clutch(r, act, surface, opt, pitch)
     stop = model.stop_beyond(math.radians(opt.tip_deg), opt.stop_at_lift) if pitch else None
     model.mbs.SetPreStepUserFunction(_StepHook(progress, stop))
     ss = _settings(opt, n_steps, t_end)
@@ -121,7 +120,7 @@ def replay(r: Result, cycles: int = 1, options: SolverOptions | None = None,
     solve_time = time.perf_counter() - solve_start
     if not ok:
         raise RuntimeError("Exudyn time integration failed")
-    out = _series(r, model, clutch, act, solve_time, opt.step, cycles)
+    out = _series(r, model, clutch, act, surface, solve_time, opt.step, cycles)
     out.extra["torque_calls"] = float(calls[0])
     out.extra["clutch_switches_undone"] = float(clutch.restored)
     if caster is not None:
@@ -147,11 +146,11 @@ class _StepHook:
         return True
 
 
-def _model_with_clutch(r: Result, act: Activations, opt: SolverOptions, pitch: bool = False):
+def _model_with_clutch(r: Result, act: Activations, ema: FastSurface, opt: SolverOptions,
+                       pitch: bool = False):
     """The Exudyn model of the result, started in its initial state, with the EMA torque
     a * tau_max (Eqs. 10-11) on the lever and the one-way clutch installed (the pitch model:
     and the caster contact, else None); a counter of torque evaluations."""
-    ema = FastSurface(r.ema)
     calls = [0]
 
     def torque(t: float, gamma: float, gamma_dot: float) -> float:
@@ -189,8 +188,8 @@ def _settings(opt: SolverOptions, n_steps: int, t_end: float) -> exu.SimulationS
     return ss
 
 
-def _series(r: Result, model: ChairModel, clutch: OneWayClutch, act: Activations, solve_time: float,
-            step: float, cycles: int) -> Replay:
+def _series(r: Result, model: ChairModel, clutch: OneWayClutch, act: Activations, ema: FastSurface,
+            solve_time: float, step: float, cycles: int) -> Replay:
     """The replay's time series from the model's stored sensors."""
     data = {k: model.mbs.GetSensorStoredData(s) for k, s in model.sensors.items()}
     t = data["q_chassis"][:, 0]
@@ -200,7 +199,7 @@ def _series(r: Result, model: ChairModel, clutch: OneWayClutch, act: Activations
     s = model.minimal(q, qd)
     gamma_ddot, x_ddot = model.minimal_accelerations(data)
     activations = act.evaluate(t)
-    ago, ant = r.ema.evaluate(s.gamma, s.gamma_dot)
+    ago, ant = np.array([ema(g, gd) for g, gd in zip(s.gamma.tolist(), s.gamma_dot.tolist(), strict=True)]).T
     return Replay(
         t=t, q=q, qd=qd, gamma=s.gamma, gamma_dot=s.gamma_dot,
         gamma_ddot=gamma_ddot, x=s.x, x_dot=s.x_dot, x_ddot=x_ddot,
@@ -216,9 +215,18 @@ def _series(r: Result, model: ChairModel, clutch: OneWayClutch, act: Activations
 # ---------------------------------------------------------------------- metrics
 
 
-def _hermite(t, y, yd) -> CubicHermiteSpline:
+def _hermite(t, y, yd):
+    """The piecewise cubic Hermite interpolant of samples y, slopes yd at times t (repeated
+    times dropped), as a function of an array of times (the end pieces extend beyond)."""
     keep = np.concatenate([[True], np.diff(t) > 0])
-    return CubicHermiteSpline(t[keep], y[keep], yd[keep])
+    t, y, yd = t[keep], y[keep], yd[keep]
+
+    def at(tq):
+        i = np.clip(np.searchsorted(t, tq, side="right") - 1, 0, t.size - 2)
+        h = t[i + 1] - t[i]
+        return hermite01((tq - t[i]) / h, h, y[i], y[i + 1], yd[i], yd[i + 1])
+
+    return at
 
 
 def metrics(r: Result, rp: Replay) -> dict[str, float | None]:
@@ -328,13 +336,27 @@ def build_parser() -> argparse.ArgumentParser:
     return ap
 
 
+class _NoBar:
+    """The progress bar of a short replay: shows nothing (and needs no tqdm import, ~0.06 s)."""
+
+    n = 0.0
+
+    def update(self, _dt: float) -> None:
+        pass
+
+    def close(self) -> None:
+        pass
+
+
 def _progress_bar(steps: int, t_end: float):
     """A progress bar over the replay's simulated time [s] on stderr (only for long replays)."""
+    if steps <= PROGRESS_STEPS:
+        return _NoBar()
     from tqdm import tqdm
 
     return tqdm(total=round(t_end, 3), unit="s", desc="replay", file=sys.stderr, dynamic_ncols=True,
-                disable=steps <= PROGRESS_STEPS, bar_format="{desc}: {percentage:3.0f}% |{bar}| "
-                "{n:.1f}/{total:.1f} s simulated [{elapsed}<{remaining}]")
+                bar_format="{desc}: {percentage:3.0f}% |{bar}| {n:.1f}/{total:.1f} s simulated "
+                "[{elapsed}<{remaining}]")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -368,6 +390,8 @@ def main(argv: list[str] | None = None) -> int:
     if args.pitch:
         return _print_pitch(r, rp, m, args)
     if args.report:
+        from exuchair.loads_figures import report_section  # DAS3 arm, scipy, matplotlib: reports only
+
         write_report(r, rp, m, args.report, extra=report_section(r, rp))
     if args.json:
         print(json.dumps({k: m[k] for k in JSON_KEYS}))

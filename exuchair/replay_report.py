@@ -6,7 +6,6 @@ from __future__ import annotations
 from pathlib import Path
 
 from exuchair.fileio import atomic_write_many, check_output_dir, figure_png
-from exuchair.replay_figures import forces_figure, overlay_figure
 from exuchair.replay_series import Replay
 from exuchair.result import Result
 
@@ -60,6 +59,8 @@ def write_report(r: Result, rp: Replay, m: dict, out_dir: str | Path, title: str
     (Markdown and its PNG files by name, e.g. the shoulder-load section), all written together;
     returns its path."""
     out = check_output_dir(out_dir, "report folder")
+    from exuchair.replay_figures import forces_figure, overlay_figure  # matplotlib: only for reports
+
     figures = {out / "overlay.png": figure_png(overlay_figure(r, rp), dpi=110),
                out / "forces.png": figure_png(forces_figure(r, rp), dpi=110),
                **{out / name: png for name, png in extra[1].items()}}

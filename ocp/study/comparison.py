@@ -112,8 +112,9 @@ def write_comparison(out: Path, grid: Grid, entries: Entries) -> Path | None:
              "| Configuration | " + " | ".join(c.label for c in conds) + " |",
              "| --- " + "| --- " * len(conds) + "|", *gear_lines, ""]
     lines = ["# Comparison with the paper's Tables 2-9", "",
-             "Each cell: ours / paper, then the ratio ours/paper. NA: no convergence (ours: IPOPT status "
-             "in tables.md).", "", "## Summary", "", *goals, *summary, "", *gears,
+             "Each cell: ours / paper, then the ratio ours/paper. NA: no convergence (ours: IPOPT status, "
+             "or decided before IPOPT by the momentum bound; legend in tables.md).", "",
+             "## Summary", "", *goals, *summary, "", *gears,
              *_na_pattern(grid, entries, conds), *values, *ratio_tables]
     atomic_write_text(out / "comparison.md", "\n".join(lines) + "\n")
     return out / "comparison.md"

@@ -21,7 +21,7 @@ import numpy as np
 
 from exuchair.dynamics import dynamics
 from exuchair.fileio import atomic_write_text
-from ocp.study.cells import QUANTITIES, best_gear, cell, fmt
+from ocp.study.cells import NA_LEGEND, QUANTITIES, best_gear, cell, fmt
 from ocp.study.comparison import write_comparison
 from ocp.study.figures import write_figures
 from ocp.study.grid import Case, Condition, Grid
@@ -64,8 +64,8 @@ def write_tables(out: Path, grid: Grid, entries: Entries) -> list[Path]:
             written.append(path)
             num = table_number(quantity, cond)
             title = f"{label}, {cond.label}" + (f" (layout of paper {num})" if num else "")
-            lines = [f"## {title}", "", "Bold: the gear ratio of lowest objective J in the row. NA: not "
-                     "converged (IPOPT status, step where the continuation chain broke).", ""]
+            legend = "Bold: the gear ratio of lowest objective J in the row. " + NA_LEGEND
+            lines = [f"## {title}", "", legend, ""]
             lines += markdown_table(header, md_rows)
             atomic_write_text(out / "tables" / f"{stem}.md", "\n".join(lines) + "\n")
             written.append(out / "tables" / f"{stem}.md")
