@@ -7,13 +7,18 @@ results/ocp/result_B2_1.75_1.0.npz``; ``python -m ocp.solve --config B2 --gear 1
 -o TMP``. Each command runs once untimed first (compile and NLP caches, file cache), then
 ``--runs`` times, the commands and source trees in turns within each round so that all see the
 same load. ``--source``: source trees to time (default this one), e.g. this checkout and an
-export of an older commit (``git archive COMMIT | tar -x -C DIR``).
+export of an older commit (``git archive COMMIT | tar -x -C DIR``). The caches include Python's
+own bytecode cache, as an installation has it: a PYTHONDONTWRITEBYTECODE in the environment is
+dropped for the timed commands, so the warm-up writes the .pyc files (with it, every module
+changed since its last .pyc would be compiled from source on every run: 0.03 s more for the
+replay, measured).
 Not a test: the numbers depend on the machine and its load, which the output states.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import tempfile
 from pathlib import Path
@@ -48,7 +53,8 @@ def main() -> int:
         if not (s / RESULT).is_file():
             print(f"error: {s} is not an exuchair source tree with {RESULT}", file=sys.stderr)
             return 2
-    print(f"start-up benchmark: median of {args.runs} runs per command, caches filled")
+    os.environ.pop("PYTHONDONTWRITEBYTECODE", None)  # the timed commands read fresh .pyc files
+    print(f"start-up benchmark: median of {args.runs} runs per command, caches filled (bytecode too)")
     print(f"machine: {describe()}\n")
     with tempfile.TemporaryDirectory(prefix="startup_bench_") as tmp:
         cmds = commands(Path(tmp) / "result.npz")
