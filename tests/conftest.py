@@ -8,6 +8,7 @@ reference).
 from __future__ import annotations
 
 import importlib.util
+import signal
 import subprocess
 import sys
 from collections.abc import Callable, Iterator
@@ -26,6 +27,21 @@ ALL_CONFIGS: tuple[str, ...] = tuple(CONFIGURATIONS)
 # skipped, without importing it, where the extra is not installed.
 needs_opensim = pytest.mark.skipif(importlib.util.find_spec("opensim") is None,
                                    reason="the opensim extra is not installed")
+
+
+def sigint_as_in_a_terminal() -> None:
+    """preexec_fn of a child that a test sends Ctrl-C: SIGINT at its default, as a shell's
+    foreground job has it (a runner started in the background passes SIGINT ignored, and an
+    ignored SIGINT is inherited through exec, so Python would never see the signal)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
+@pytest.fixture
+def python_sigint():
+    """Python's own SIGINT handler in this process for the test, whatever the runner inherited."""
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    signal.signal(signal.SIGINT, previous)
 
 
 def ema_cli(*args: str) -> subprocess.CompletedProcess:

@@ -13,6 +13,7 @@ import time
 from pathlib import Path
 
 import pytest
+from conftest import sigint_as_in_a_terminal
 
 from exuchair import DATA_DIR, interrupt
 
@@ -20,7 +21,7 @@ SHIPPED = DATA_DIR / "demo" / "result_B2_1.75_1.0.npz"
 EARLIER = b"an earlier result\n"
 
 
-def test_sigint_inside_deferred_is_raised_after_the_block():
+def test_sigint_inside_deferred_is_raised_after_the_block(python_sigint):
     done = []
     with pytest.raises(KeyboardInterrupt):
         with interrupt.deferred():
@@ -67,7 +68,7 @@ class _Stderr:
 
 def _interrupt_when(cmd: list[str], needle: str, cwd: Path, delay: float = 0.0) -> tuple[int, str]:
     proc = subprocess.Popen([sys.executable, *cmd], cwd=cwd, stdout=subprocess.DEVNULL,
-                            stderr=subprocess.PIPE)
+                            stderr=subprocess.PIPE, preexec_fn=sigint_as_in_a_terminal)
     err = _Stderr(proc)
     try:
         err.wait_for(needle, proc)

@@ -13,6 +13,7 @@ from contextlib import contextmanager
 from pathlib import Path
 
 import pytest
+from conftest import sigint_as_in_a_terminal
 
 from exuchair.cli import run
 from ocp.study.__main__ import main as study_main
@@ -61,7 +62,8 @@ def _running_study(tmp_path: Path, out: Path, workers: int = 2):
     whatever is left of the session is killed afterwards."""
     cmd = [sys.executable, "-m", "ocp.study", "--grid", str(_grid(tmp_path)), "--out", str(out),
            "--workers", str(workers), "--no-progress", "--no-report"]
-    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, start_new_session=True)
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, start_new_session=True,
+                            preexec_fn=sigint_as_in_a_terminal)
     try:
         deadline = time.monotonic() + 120
         while len(_descendants(proc.pid)) < workers + 1 or not (out / ".exuchair.lock").is_file():
