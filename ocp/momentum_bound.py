@@ -10,11 +10,12 @@ Eqs. 21-22 and the impact-free engagement, gives for every cycle of the OCP
     p_1 - p_2 = F T2,          c = i_r R_w,  Phi' = M_xg,  gamma_0 = gamma(0), gamma_1 = gamma(t1)
 
 (``identity_residual`` checks it on solved cycles). With 0 <= gamma_dot <= gamma_dot_max in
-propulsion (the EMA grid, Eq. 15 bounds), p_1 <= M_xx max(0, c + M_xg(gamma_1)/M_xx)
-gamma_dot_max, T1 >= (gamma_1 - gamma_0) / gamma_dot_max and both phase durations in their
-bounds, the right-hand side divided by t2 has a largest value over (gamma_0 <= gamma_1, T1, T2):
-no cycle of any excitation reaches a higher mean speed. The maximum over the phase durations
-is exact (a finite set of candidates), the one over the lever angles is taken on a grid.
+propulsion (the OCP's lever-speed bound, ``ocp.problem.lever_speed_range``: the EMA grid, Eq. 15),
+p_1 <= M_xx max(0, c + M_xg(gamma_1)/M_xx) gamma_dot_max, T1 >= (gamma_1 - gamma_0) /
+gamma_dot_max and each phase duration in its own bounds (``Bounds.durations``), the right-hand
+side divided by t2 has a largest value over (gamma_0 <= gamma_1, T1, T2): no cycle of any
+excitation reaches a higher mean speed. The maximum over the phase durations is exact (a finite
+set of candidates), the one over the lever angles is taken on a grid.
 
 A case is decided NA before IPOPT when its speed exceeds that bound by more than MARGIN: the
 NLP is a collocation of these dynamics, on whose solved cycles the identity holds to 5e-7 with
@@ -34,7 +35,7 @@ import numpy as np
 from exuchair.dynamics import dynamics
 from exuchair.ema import EMASurface
 from exuchair.params import Params
-from ocp.problem import lever_range
+from ocp.problem import lever_range, lever_speed_range
 
 STATUS = "Exceeds_Momentum_Bound"  # NA status of a case decided before IPOPT
 MARGIN = 0.01  # relative: decide only when v > (1 + MARGIN) * bound
@@ -50,8 +51,9 @@ class MomentumTerms:
     m_xg: np.ndarray  # coupling mass M_xg(gamma) [kg m]
     phi: np.ndarray  # Phi(gamma) = integral of M_xg from the first grid angle [kg m]
     force: float  # F [N]: rolling resistance + m g sin(slope), dp/dt = -F
-    gamma_dot_max: float  # lever-speed bound [rad/s] (the EMA grid)
-    phase: tuple[float, float]  # phase-duration bounds [s]
+    gamma_dot_max: float  # lever-speed bound [rad/s] of the OCP
+    propulsion: tuple[float, float]  # duration bounds [s] of phase 1
+    recovery: tuple[float, float]  # duration bounds [s] of phase 2
     wheel_radius: float  # R_w [m]
 
 
@@ -71,8 +73,8 @@ def momentum_terms(params: Params, ema: EMASurface, slope_deg: float = 0.0,
     force = -float(np.asarray(kg)[1, 0] + np.asarray(kf)[1, 0])  # Q_x = -F, same for every gamma
     phi = np.concatenate([[0.0], np.cumsum(0.5 * (m_xg[1:] + m_xg[:-1]) * np.diff(gamma))])
     b = params.bounds
-    return MomentumTerms(gamma, float(m_xx[0]), m_xg, phi, force, ema.gamma_dot_range[1],
-                         (b.phase_min, b.phase_max), params.chair.wheel_radius)
+    return MomentumTerms(gamma, float(m_xx[0]), m_xg, phi, force, lever_speed_range(params, ema)[1],
+                         b.durations(1), b.durations(2), params.chair.wheel_radius)
 
 
 def _best_recovery(B: np.ndarray, A: np.ndarray, T1: np.ndarray, f: float, phase) -> np.ndarray:
@@ -90,7 +92,7 @@ def _best_recovery(B: np.ndarray, A: np.ndarray, T1: np.ndarray, f: float, phase
 def mean_speed_bound(terms: MomentumTerms, gear: float) -> float:
     """Upper bound [m/s] on the mean speed of any periodic cycle with gear ratio ``gear`` (module doc)."""
     c = gear * terms.wheel_radius
-    gdmax, (tmin, tmax), M = terms.gamma_dot_max, terms.phase, terms.m_xx
+    gdmax, (tmin, tmax), M = terms.gamma_dot_max, terms.propulsion, terms.m_xx
     g, n = terms.gamma, terms.gamma.size
     i0, i1 = np.triu_indices(n)  # gamma_0 = g[i0] <= gamma_1 = g[i1]
     dg = g[i1] - g[i0]
@@ -98,7 +100,7 @@ def mean_speed_bound(terms: MomentumTerms, gear: float) -> float:
     ok = T1 <= tmax
     A = np.maximum(0.0, c + terms.m_xg[i1] / M) * gdmax  # p_1 / M_xx at most
     B = c * dg + (terms.phi[i1] - terms.phi[i0]) / M
-    best = _best_recovery(B[ok], A[ok], T1[ok], terms.force / (2.0 * M), terms.phase)
+    best = _best_recovery(B[ok], A[ok], T1[ok], terms.force / (2.0 * M), terms.recovery)
     return float(best.max()) if best.size else 0.0
 
 

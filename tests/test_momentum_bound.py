@@ -72,6 +72,24 @@ def test_bound_rises_with_gear_falls_with_slope_and_converges_on_the_grid():
     assert mean_speed_bound(free, 0.75) > b[1]
 
 
+def test_bound_takes_the_ocps_own_limits():
+    """Per-phase durations (Bounds.durations) and the lever-speed bound (lever_speed_range) are the
+    OCP's: a shorter allowed stroke can only raise the bound, a lower lever-speed cap or a shorter
+    recovery only lower it (the paper preset's propulsion_min 0.02 s once went unseen)."""
+    p, ema = configuration("B2"), shipped_surface("B2")
+    base = mean_speed_bound(momentum_terms(p, ema), 0.5)
+
+    def bound(**changes) -> float:
+        terms = momentum_terms(replace(p, bounds=replace(p.bounds, **changes)), ema)
+        return mean_speed_bound(terms, 0.5)
+
+    assert bound(propulsion_min=0.02) > 1.01 * base
+    assert bound(recovery_max=0.15) < 0.99 * base
+    assert bound(lever_speed_max_deg=200.0) < 0.9 * base
+    terms = momentum_terms(replace(p, bounds=replace(p.bounds, propulsion_min=0.02, recovery_max=1.5)), ema)
+    assert terms.propulsion == (0.02, p.bounds.phase_max) and terms.recovery == (p.bounds.phase_min, 1.5)
+
+
 def test_reason_only_beyond_the_margin():
     terms = momentum_terms(configuration("A0"), shipped_surface("A0"))
     bound = mean_speed_bound(terms, 0.5)
