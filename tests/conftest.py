@@ -29,6 +29,15 @@ needs_opensim = pytest.mark.skipif(importlib.util.find_spec("opensim") is None,
                                    reason="the opensim extra is not installed")
 
 
+def loaded_by(modules: str, among: tuple[str, ...]) -> set[str]:
+    """Which of the modules ``among`` a fresh interpreter has loaded after ``import MODULES``
+    (comma-separated), run from the repository root."""
+    code = f"import sys, {modules}; print(' '.join(n for n in {among!r} if n in sys.modules))"
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, timeout=60)
+    assert run.returncode == 0, run.stderr
+    return set(run.stdout.split())
+
+
 def sigint_as_in_a_terminal() -> None:
     """preexec_fn of a child that a test sends Ctrl-C: SIGINT at its default, as a shell's
     foreground job has it (a runner started in the background passes SIGINT ignored, and an

@@ -7,11 +7,10 @@ remove it. Exceptions are listed here with their reason, so that one is never si
 from __future__ import annotations
 
 import ast
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
+from conftest import loaded_by
 
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGES = ("exuchair", "ocp", "validation")
@@ -159,8 +158,4 @@ STARTUP = {
 
 @pytest.mark.parametrize("module", sorted(STARTUP))
 def test_startup_imports(module):
-    code = (f"import sys, {module}; print(' '.join(sorted({{n.split('.')[0] for n in sys.modules}} & "
-            f"set({HEAVY!r}))))")
-    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, timeout=60)
-    assert run.returncode == 0, run.stderr
-    assert set(run.stdout.split()) == STARTUP[module]
+    assert loaded_by(module, HEAVY) == STARTUP[module]

@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import loaded_by
 from das3_evaluation import CHECK_ALPHA, CHECK_BETA, evaluation, needs_opensim
 
 from exuchair.das3_grid import DAS3Error, das3_lever_grid, run_paths, used_elements
@@ -21,13 +22,10 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def test_worker_side_never_imports_casadi_and_entry_point_never_imports_opensim():
-    code = ("import sys, exuchair.opensim_worker, exuchair.das3_worker, exuchair.das3_map, "
-            "exuchair.das3_geometry, exuchair.shoulder_rhythm, exuchair.muscle; "
-            "sys.exit(int('casadi' in sys.modules))")
-    assert subprocess.run([sys.executable, "-c", code], cwd=ROOT).returncode == 0
-    code = ("import sys, exuchair.das3_grid; "
-            "sys.exit(int('opensim' in sys.modules or 'casadi' in sys.modules))")
-    assert subprocess.run([sys.executable, "-c", code], cwd=ROOT).returncode == 0
+    worker = ("exuchair.opensim_worker, exuchair.das3_worker, exuchair.das3_map, exuchair.das3_geometry, "
+              "exuchair.shoulder_rhythm, exuchair.muscle")
+    assert loaded_by(worker, ("casadi",)) == set()
+    assert loaded_by("exuchair.das3_grid", ("opensim", "casadi")) == set()
 
 
 @needs_opensim

@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import loaded_by
 
 from exuchair.cli import run as run_command
 from exuchair.describe import PROG, main
@@ -97,6 +98,4 @@ def test_module_entry_point(tmp_path: Path) -> None:
 
 def test_help_and_bad_input_need_no_casadi() -> None:
     """exuchair.cli and exuchair.describe import CasADi only once the input is known good."""
-    code = ("import sys, exuchair.cli, exuchair.describe; "
-            "sys.exit(int('casadi' in sys.modules or 'exuchair.kinematics' in sys.modules))")
-    assert subprocess.run([sys.executable, "-c", code], timeout=60).returncode == 0
+    assert loaded_by("exuchair.cli, exuchair.describe", ("casadi", "exuchair.kinematics")) == set()

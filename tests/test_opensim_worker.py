@@ -8,7 +8,7 @@ import subprocess
 import sys
 
 import numpy as np
-from conftest import ROOT, needs_opensim
+from conftest import loaded_by, needs_opensim
 
 from exuchair.ema import build as ema_build
 from exuchair.fileio import save_npz
@@ -16,12 +16,10 @@ from exuchair.musculoskeletal import DEFAULT_MODEL
 
 
 def test_worker_side_never_imports_casadi_and_builder_never_imports_opensim():
-    code = ("import sys, exuchair.opensim_worker, exuchair.musculoskeletal, exuchair.params, "
-            "exuchair.fileio; sys.exit(int('casadi' in sys.modules))")
-    assert subprocess.run([sys.executable, "-c", code], cwd=ROOT).returncode == 0
-    code = ("import sys, exuchair.ema, exuchair.ema.build, exuchair.ema.plots, exuchair.ema.__main__; "
-            "sys.exit(int('opensim' in sys.modules))")
-    assert subprocess.run([sys.executable, "-c", code], cwd=ROOT).returncode == 0
+    worker = "exuchair.opensim_worker, exuchair.musculoskeletal, exuchair.params, exuchair.fileio"
+    assert loaded_by(worker, ("casadi",)) == set()
+    builder = "exuchair.ema, exuchair.ema.build, exuchair.ema.plots, exuchair.ema.__main__"
+    assert loaded_by(builder, ("opensim",)) == set()
 
 
 @needs_opensim
