@@ -38,7 +38,7 @@ from exuchair.kinematics import fourbar
 from exuchair.params import MIN_NODES, Params
 from ocp.collocation import SCHEMES
 from ocp.guess import initial_guess
-from ocp.iteration_callback import stop_on_interrupt
+from ocp.iteration_callback import CYCLE_STATUS, IterationWatch
 from ocp.nlp_cache import BuiltNLP, cached_nlp
 from ocp.transcription import NU, NX1, NX2, Limits, Transcription
 
@@ -114,6 +114,7 @@ class LeverOCP:
         self._solvers: dict[str, ca.Function] = {}
         self._compiled: BuiltNLP | None = None  # NLP + compiled derivatives, with the first solver
         self._ipopt_options = ipopt_options or {}
+        self._watch = IterationWatch(self.transcription.layout.size)  # Ctrl-C and cycles (one per OCP)
         self.build_time_s = time.perf_counter() - t0
 
     # ------------------------------------------------------------------ construction
@@ -160,7 +161,7 @@ class LeverOCP:
             opts = {"ipopt.tol": 1e-6, "ipopt.constr_viol_tol": 1e-6, "ipopt.print_level": 0,
                     "ipopt.sb": "yes", "print_time": False, "ipopt.max_iter": 3000,
                     "ipopt.mu_strategy": "monotone" if fallback else "adaptive",
-                    "iteration_callback": stop_on_interrupt()}  # Ctrl-C stops IPOPT (exuchair.interrupt)
+                    "iteration_callback": self._watch}  # stops on Ctrl-C or a cycle (ocp.iteration_callback)
             if warm:
                 opts.update({"ipopt.warm_start_init_point": "yes", "ipopt.mu_init": 1e-6,
                              "ipopt.warm_start_bound_push": 1e-9, "ipopt.warm_start_mult_bound_push": 1e-9,
@@ -206,12 +207,15 @@ class LeverOCP:
         lbg, ubg = (self._compiled.lbg, self._compiled.ubg) if self._compiled is not None \
             else (self.transcription.lbg, self.transcription.ubg)
         with interrupt.deferred():  # Ctrl-C: IPOPT stops, then KeyboardInterrupt is raised here
+            self._watch.reset()
             sol = solver(x0=w0, p=pv, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg, **extra)
             stats = solver.stats()
             if not warm and not stats["success"] and not interrupt.requested():  # one retry of a cold
                 solver = self.solver(False, fallback=True)  # start, monotone barrier update
+                self._watch.reset()
                 sol = solver(x0=w0, p=pv, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
                 stats = solver.stats()
+        status = CYCLE_STATUS if self._watch.cycled else str(stats["return_status"])
         elapsed = time.perf_counter() - t0
         w = np.asarray(sol["x"]).ravel()
         L = self.transcription.layout
@@ -220,6 +224,6 @@ class LeverOCP:
             T1=float(L.get(w, "T1")[0, 0]), T2=float(L.get(w, "T2")[0, 0]),
             gear=float(L.get(w, "gear")[0, 0]),
             objective=float(sol["f"]), speed=speed, slope_deg=slope_deg,
-            success=bool(stats["success"]), status=str(stats["return_status"]),
+            success=bool(stats["success"]), status=status,
             iterations=int(stats.get("iter_count", -1)), solve_time_s=elapsed,
             w=w, lam_x=np.asarray(sol["lam_x"]).ravel(), lam_g=np.asarray(sol["lam_g"]).ravel())

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
+from ocp.iteration_callback import CYCLE_STATUS
 from ocp.momentum_bound import STATUS as MOMENTUM_STATUS
 from ocp.study.grid import Case, Condition, Grid
 from ocp.study.store import Entries
@@ -14,7 +15,9 @@ from ocp.study.store import Entries
 NA_LEGEND = ("NA: not converged (IPOPT status, step where the continuation chain broke); "
              f"NA ({MOMENTUM_STATUS}): decided before IPOPT, the speed is above the highest mean "
              "speed the chair's momentum balance allows for this gear with the lever inside the EMA "
-             "grid's speed range (ocp/momentum_bound.py; bound and reason in the case's failure record).")
+             "grid's speed range (ocp/momentum_bound.py; bound and reason in the case's failure record); "
+             f"NA ({CYCLE_STATUS}): IPOPT stopped because its iterates cycle, a solve that would end "
+             "only at its iteration limit (ocp/iteration_callback.py).")
 QUANTITIES: dict[str, tuple[str, Callable, str]] = {
     "objective": ("objective J (Eq. 14)", lambda e: e.objective, "{:.5f}"),
     "duty_cycle": ("duty cycle t1/t2", lambda e: e.duty_cycle, "{:.3f}"),
