@@ -28,7 +28,7 @@ from ocp.study.__main__ import main as study_main
 from ocp.study.grid import Condition, ConfigSpec, load_grid, spec_grid
 from ocp.study.report import write_report, write_tables
 from ocp.study.run import Scheduler, Slot, Task, plan
-from ocp.study.store import scan
+from ocp.study.store import scan, write_index
 
 SMALL_GRID = 'configurations = ["A0", "B2"]\ngears = [1.0, 1.5]\nspeeds = [0.3]\n'
 KEYS = ("objective", "t1", "t2", "gear", "speed", "slope_deg")
@@ -119,6 +119,24 @@ def test_scheduler_keeps_configurations_on_their_slots():
     assert sched.choose(b) is None
 
 
+def test_chains_nearest_the_lever_speed_limit_go_first():
+    """plan gives every task of a chain v/i_r of its fastest level case; a free slot takes the
+    highest first within its own configuration (i_r 0.5 to 1.0 m/s before i_r 1.5 to 1.0 m/s)."""
+    grid = spec_grid(configs=["B2"])
+    todo = {c for c in grid.cases() if c.gear in (0.5, 1.5) and c.cond.speed <= 1.0}
+    tasks = plan(grid, todo)
+    lead = {(t.gear, t.steps[-1].speed, t.steps[-1].slope_deg): t.lead for t in tasks}
+    assert lead[(0.5, 0.5, 0.0)] == lead[(0.5, 1.0, 0.0)] == pytest.approx(2.0)  # 1.0 m/s / 0.5
+    assert lead[(1.5, 1.0, 0.0)] == pytest.approx(1.0 / 1.5) and lead[(0.5, 0.5, 4.0)] == pytest.approx(1.0)
+    slot = Slot("a", None)
+    slot.note(tasks[0].spec.key)
+    sched = Scheduler(tasks, [slot], on_record=lambda rec: None)
+    first = sched.choose(slot)
+    assert first.gear == 0.5 and first.parent is None
+    sched.ready = [t.tid for t in tasks if t.parent is not None]  # every child ready at once
+    assert (sched.choose(slot).gear, sched.choose(slot).steps[-1].speed) == (0.5, 1.0)
+
+
 # ---------------------------------------------------------------- grid validation
 @pytest.mark.parametrize("text, needle", [
     ('configurations = ["A0", "Z9"]\ngears = [1.0]\nspeeds = [0.3]\n', "unknown configuration 'Z9'"),
@@ -203,6 +221,15 @@ def test_reference_numbers(reference):
     assert all(3e-4 < j < 7e-3 for j in J.values())
     assert J[("A0", 1.0)] < 0.00292 and J[("B2", 1.0)] < 0.00168  # Table 2, i_r 1, at 0.5 m/s
     assert all(r.status == "Solve_Succeeded" and 0 < r.duty_cycle < 1 for r in cases.values())
+
+
+def test_the_index_written_from_the_run_equals_one_rebuilt_from_the_files(tmp_path, reference):
+    out = reference[0]
+    index = json.loads((out / "index.json").read_text())
+    grid = load_grid(_grid_file(tmp_path))
+    write_index(tmp_path, grid, scan(out, grid), index["run"])
+    rebuilt = json.loads((tmp_path / "index.json").read_text())
+    assert rebuilt["cases"] == index["cases"] and len(index["cases"]) == 4
 
 
 def test_report_tables_follow_the_stored_cases(tmp_path, reference):

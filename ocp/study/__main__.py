@@ -19,7 +19,7 @@ from exuchair.presets import PRESETS
 from exuchair.size_limits import OCP_NODES, WORKER_PROCESSES
 from ocp.study.grid import load_grid, spec_grid
 from ocp.study.run import CACHE_SIZE, DaskBackend, LocalBackend, run_study
-from ocp.study.store import scan
+from ocp.study.store import Entries
 
 DEFAULT_OUT = Path("results/study")
 MAX_ITER = 100_000  # IPOPT iterations per step: a cap, not memory (IPOPT keeps no history)
@@ -80,8 +80,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         raise UsageError(f"--versus {args.versus}: no study index.json there")
     check_sizes(grid, args.workers if not args.scheduler else 1)
     with folder_lock(out, "--out"):  # a second study on the same folder refuses at once
-        meta = _solve(grid, out, args)
-        entries = scan(out, grid)
+        meta, entries = _solve(grid, out, args)
         nfail = sum(not e.ok for e in entries.values())
         if "rerun_wall_time_s" in meta:  # nothing was left to solve: the metadata is the earlier run's
             print(f"study: nothing to solve, all {len(entries)}/{len(grid.cases())} cases were already "
@@ -98,16 +97,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     return 0
 
 
-def _solve(grid, out: Path, args) -> dict:
+def _solve(grid, out: Path, args) -> tuple[dict, Entries]:
     """Run the study on the chosen backend; after Ctrl-C or an error no worker is left running."""
     backend = DaskBackend(args.scheduler) if args.scheduler else LocalBackend(args.workers)
     try:
-        meta = run_study(grid, out, backend, progress=not args.no_progress)
+        meta, entries = run_study(grid, out, backend, progress=not args.no_progress)
     except BaseException:
         backend.close(terminate=True)
         raise
     backend.close()
-    return meta
+    return meta, entries
 
 
 def check_sizes(grid, workers: int) -> None:

@@ -41,7 +41,7 @@ from ocp.momentum_bound import STATUS as MOMENTUM_STATUS
 from ocp.problem import LeverOCP, Solution
 from ocp.study.decided import decided_cases
 from ocp.study.grid import Case, Condition, ConfigSpec, Grid
-from ocp.study.store import Record, entry_of, scan, store, write_index
+from ocp.study.store import Entries, Record, entry_of, scan, store, write_index
 
 CACHE_SIZE = 2  # LeverOCPs kept per worker (thread)
 
@@ -58,6 +58,8 @@ class Task:
     records: dict[int, Condition]  # step index -> condition recorded there
     parent: int | None = None  # task whose final Solution is the warm start
     start: Solution | None = None  # None: cold start
+    lead: float = 0.0  # v / i_r [m/s] of the fastest level case it leads to (proportional to the
+    # lever speed that case needs): the scheduler sends the chains nearest the lever's limit first
 
 
 @dataclass
@@ -155,7 +157,8 @@ def plan(grid: Grid, todo: set[Case]) -> list[Task]:
                 steps = [s for s in level_steps(v) if s.speed > prev + 1e-9]
                 cond = Condition(v, 0.0)
                 rec = {len(steps) - 1: cond} if Case(name, gear, cond) in todo else {}
-                t = Task(len(tasks) + len(chain_tasks), spec, gear, steps, rec, parent)
+                t = Task(len(tasks) + len(chain_tasks), spec, gear, steps, rec, parent,
+                         lead=need_speed / gear)
                 chain_tasks.append(t)
                 parent, prev = t.tid, v
                 if abs(v - SLOPE_CHAIN_SPEED) < 1e-9:
@@ -164,7 +167,7 @@ def plan(grid: Grid, todo: set[Case]) -> list[Task]:
                 if Case(name, gear, c) in todo:
                     steps = slope_steps(c.speed, c.slope_deg)  # paper Sec. 2.4 steps 1-3
                     chain_tasks.append(Task(len(tasks) + len(chain_tasks), spec, gear, steps,
-                                            {len(steps) - 1: c}, base_tid))
+                                            {len(steps) - 1: c}, base_tid, lead=c.speed / gear))
             tasks += chain_tasks
     return tasks
 
@@ -202,10 +205,13 @@ class LocalBackend:
         self.description = f"local process pool, {workers} worker(s)"
 
     def close(self, terminate: bool = False) -> None:
-        """Shut the pools down; ``terminate`` (after Ctrl-C or an error) also ends running tasks."""
+        """Shut the pools down and wait for their processes to end (a pool left to end by itself
+        can raise at interpreter exit, CPython gh-83279); ``terminate`` (after Ctrl-C or an error)
+        ends running tasks instead of waiting for them."""
         for p in self.pools:
-            p.shutdown(wait=False, cancel_futures=True)
-            for proc in list((getattr(p, "_processes", None) or {}).values()) if terminate else []:
+            procs = list((getattr(p, "_processes", None) or {}).values())  # shutdown forgets them
+            p.shutdown(wait=not terminate, cancel_futures=True)
+            for proc in procs if terminate else []:
                 proc.terminate()
 
 
@@ -262,10 +268,13 @@ class Scheduler:
 
     def choose(self, slot: Slot) -> Task | None:
         """The ready task for a free ``slot``: 1. of a configuration it has built, 2. of one nobody
-        holds, 3. else stolen from the configuration with the most ready tasks; chain heads first."""
+        holds, 3. else stolen from the configuration with the most ready tasks. Within each, the
+        highest ``lead`` first (the long chains that end near the lever's speed limit start early
+        and do not finish last), then chain heads."""
         if not self.ready:
             return None
-        order = sorted(self.ready, key=lambda tid: (self.tasks[tid].parent is not None, tid))
+        t = self.tasks
+        order = sorted(self.ready, key=lambda tid: (-t[tid].lead, t[tid].parent is not None, tid))
         for tid in order:  # 1. a configuration this slot has built
             if self.tasks[tid].spec.key in slot.cached:
                 return self.tasks[tid]
@@ -340,8 +349,9 @@ def _run_metadata(wall: float, solved: int, sched: Scheduler, backend, load0: tu
             "finished_utc": time.strftime("%Y-%m-%d %H:%M:%S", time.gmtime())}
 
 
-def run_study(grid: Grid, out: Path, backend, progress: bool = True, log=print) -> dict:
-    """Solve every unfinished case of ``grid`` into ``out``; returns the run metadata."""
+def run_study(grid: Grid, out: Path, backend, progress: bool = True, log=print) -> tuple[dict, Entries]:
+    """Solve every unfinished case of ``grid`` into ``out``; returns the run metadata and the
+    index of every stored case (what ``scan`` would read back, kept as the cases were stored)."""
     out.mkdir(parents=True, exist_ok=True)
     for tmp in out.glob("cases/*/.*.part"):  # leftovers of a killed write: never trusted, removed
         tmp.unlink(missing_ok=True)
@@ -383,7 +393,7 @@ def run_study(grid: Grid, out: Path, backend, progress: bool = True, log=print) 
             meta = {**json.loads(prev.read_text()).get("run", {}), "rerun_wall_time_s": round(wall, 2)}
         except (OSError, ValueError):
             pass
-    write_index(out, grid, scan(out, grid), meta)
+    write_index(out, grid, entries, meta)
     if sched.profile:
         atomic_write_text(out / "profile.json", json.dumps(sched.profile, indent=0) + "\n")
-    return meta
+    return meta, entries

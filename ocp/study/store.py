@@ -3,8 +3,9 @@
 ``cases/<config>/<case>.npz`` is the SPEC result file of a converged case (with the study key of
 its configuration in ``study_key``), ``<case>.failed.json`` the IPOPT status of the step that
 broke its chain (or, for a case decided before IPOPT, its status and ``reason``); ``index.json``
-/ ``index.csv`` are rebuilt from those files. A file counts only if it validates and carries the
-key of the same configuration (parameters + EMA surface + mesh).
+/ ``index.csv`` list them (``scan`` reads them back, tested to give the same index). A file counts
+only if it validates and carries the key of the same configuration (parameters + EMA surface +
+mesh).
 """
 
 from __future__ import annotations
