@@ -86,11 +86,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     check_distinct(args.output, args.plot)
     p, ema, nodes = setup(args.config, args.params, args.ema, args.nodes)
     t0 = time.perf_counter()
+    p = p.with_gear(gear if gear != "free" else p.transmission.gear)  # one parameter set: its four-bar
     reason = None if gear == "free" else exceeds(momentum_terms(p, ema, args.slope), gear, args.speed)
     if reason is not None:  # physics decides before IPOPT (ocp.momentum_bound)
         print(f"python -m ocp.solve: error: no cycle reaches this speed: {reason}", file=sys.stderr)
         return 1
-    ocp = LeverOCP(p.with_gear(gear if gear != "free" else p.transmission.gear), ema, nodes, args.scheme)
+    ocp = LeverOCP(p, ema, nodes, args.scheme)  # and lever range are computed once (cached by p)
     steps = chain(args.speed, args.slope)
     iterations = 0
 
