@@ -15,7 +15,7 @@ import ocp.iteration_callback as ic
 from exuchair import interrupt
 from ocp.continuation import level_steps
 from ocp.iteration_callback import CYCLE_REPEATS, CYCLE_STATUS, CYCLE_TOL, CYCLE_WINDOW, IterationWatch
-from ocp.problem import LeverOCP
+from ocp.problem import LeverOCP, Solution
 from ocp.study.grid import spec_grid
 
 N = 7
@@ -61,9 +61,10 @@ def test_ctrl_c_stops_at_once(monkeypatch):
     assert _feed(IterationWatch(N), [np.zeros(N)]) == [1]
 
 
-def _c3_at_gear_half(options: dict | None = None):
+def _c3_at_gear_half() -> tuple[LeverOCP, Solution]:
+    """C3's OCP and its converged i_r 0.5 chain up to 0.9 m/s (the step before the cycling one)."""
     spec = spec_grid(configs=["C3"]).specs["C3"]
-    ocp = LeverOCP(spec.params(), spec.surface(), spec.nodes, ipopt_options=options)
+    ocp = LeverOCP(spec.params(), spec.surface(), spec.nodes)
     sol = None
     for step in level_steps(0.9):
         sol = ocp.solve(step.speed, 0.0, 0.5, sol)
