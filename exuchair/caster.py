@@ -59,11 +59,6 @@ class CasterContact(PostNewtonSwitch):
     index = CASTER_CONTACT
     kinds = ("touchdown", "lift")
 
-    def install(self) -> None:
-        """The casters alone in the PostNewton function (no clutch switching)."""
-        self.attach()
-        self.model.mbs.SetPostNewtonUserFunction(self.post_newton)
-
     def _connector(self) -> int:
         return self.model.caster
 

@@ -74,11 +74,6 @@ class OneWayClutch(PostNewtonSwitch):
     index = CLUTCH_ENGAGED
     kinds = ("engage", "release")
 
-    def install(self) -> None:
-        """Register the PostNewton user function; the constraint starts in the model's state."""
-        self.attach()
-        self.model.mbs.SetPostNewtonUserFunction(self.post_newton)
-
     def _connector(self) -> int:
         return self.model.clutch
 

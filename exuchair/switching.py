@@ -63,6 +63,12 @@ class PostNewtonSwitch:
         return None
 
     # ------------------------------------------------------------------ the flow
+    def install(self) -> None:
+        """This switch alone as the model's PostNewton function, following the connector's state
+        (``exuchair.caster.install_switches`` combines the clutch and the casters)."""
+        self.attach()
+        self.model.mbs.SetPostNewtonUserFunction(self.post_newton)
+
     def attach(self) -> None:
         """Follow the connector's current state (call before the simulation)."""
         self._active = bool(self.model.mbs.GetObjectParameter(self._connector(), "activeConnector"))
