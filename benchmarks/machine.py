@@ -17,6 +17,8 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+from ocp.study.paper import markdown_table
+
 REPO = Path(__file__).resolve().parents[1]
 
 
@@ -74,6 +76,5 @@ def median(values: list[float]) -> float:
 
 
 def table(header: list[str], rows: list[list[str]]) -> str:
-    """A Markdown table."""
-    lines = ["| " + " | ".join(header) + " |", "| --- " + "| ---: " * (len(header) - 1) + "|"]
-    return "\n".join(lines + ["| " + " | ".join(r) + " |" for r in rows])
+    """A Markdown table (the layout of the study's tables, numbers right-aligned)."""
+    return "\n".join(markdown_table(header, rows))

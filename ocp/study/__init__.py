@@ -15,7 +15,7 @@ sends each task preferably to a slot that already holds its configuration.
 
 Storage (``--out DIR``): ``cases/<config>/<case>.npz`` (SPEC result file) or ``<case>.failed.json``
 (IPOPT status of the step that broke the chain), each written atomically by the client the moment
-its task returns; ``index.json``/``index.csv`` are rebuilt from those files. A rerun loads every
+its task returns; ``index.json``/``index.csv`` list them. A rerun loads every
 case file that validates and belongs to the same configuration (parameters + EMA surface + mesh)
 and solves only the rest, so a killed study loses no finished case and never trusts a partial
 file (temporary files never carry a case name).

@@ -62,17 +62,17 @@ def _gear_rows(grid: Grid, entries: Entries, conds: list[Condition]) -> tuple[li
 
 def _na_pattern(grid: Grid, entries: Entries, conds: list[Condition]) -> list[str]:
     """Per condition and gear: configurations without a solution, ours / the paper's."""
-    lines = ["## Not converged: configurations (of the row's) without a solution, ours / paper", "",
-             "| condition | " + " | ".join(f"ir={g:g}" for g in grid.gears) + " |",
-             "| --- " + "| ---: " * len(grid.gears) + "|"]
+    rows = []
     for cond in conds:
-        row = []
+        row = [cond.label]
         for g in grid.gears:
             ours = sum(cell(entries, Case(c, g, cond), "objective")[0] is None for c in grid.specs)
             paper = sum(paper_value("objective", cond, c, g) is None for c in grid.specs)
             row.append(f"{ours} / {paper}" if ours or paper else "-")
-        lines.append(f"| {cond.label} | " + " | ".join(row) + " |")
-    return lines + [""]
+        rows.append(row)
+    header = ["condition"] + [f"ir={g:g}" for g in grid.gears]
+    return ["## Not converged: configurations (of the row's) without a solution, ours / paper", "",
+            *markdown_table(header, rows), ""]
 
 
 def write_comparison(out: Path, grid: Grid, entries: Entries) -> Path | None:
