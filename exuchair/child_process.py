@@ -1,7 +1,8 @@
 """Run a ``python -m`` command of this project in a child process.
 
 ``exit_with_parent`` is the other side: a worker process (e.g. of the study's process pool)
-that ends as soon as its parent is gone, so a killed command leaves no process behind.
+that ends as soon as its parent is gone, so a killed command leaves no process behind;
+``worker_pool`` / ``close_pool`` make and end such pools.
 
 Three places need a process of their own: the EMA builder runs OpenSim in
 ``python -m exuchair.opensim_worker`` (that module says why), and the demo and the validation
@@ -23,11 +24,15 @@ import threading
 import time
 from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from exuchair import SOURCE_ROOT
 from exuchair.fileio import FileFormatError, load_npz, save_npz
+
+if TYPE_CHECKING:
+    from concurrent.futures import ProcessPoolExecutor
 
 _ERROR_PREFIX = re.compile(r"^(?:[^:]*: )?error: ")  # "error: " or "python -m x: error: "
 
@@ -99,3 +104,25 @@ def exit_with_parent() -> None:
         os._exit(1)
 
     threading.Thread(target=watch, name="exit-with-parent", daemon=True).start()
+
+
+def worker_pool(workers: int) -> ProcessPoolExecutor:
+    """A pool of ``workers`` spawned processes ('spawn': CasADi and fork do not mix), one core
+    each (BLAS threads 1 unless set), that end with this process and leave Ctrl-C to it."""
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor
+
+    for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ.setdefault(var, "1")
+    return ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"),
+                               initializer=exit_with_parent)
+
+
+def close_pool(pool: ProcessPoolExecutor, terminate: bool = False) -> None:
+    """Shut ``pool`` down and wait for its processes to end (a pool left to end by itself can
+    raise at interpreter exit, CPython gh-83279); ``terminate`` (after Ctrl-C or an error) ends
+    running tasks instead of waiting for them."""
+    procs = list((getattr(pool, "_processes", None) or {}).values())  # shutdown forgets them
+    pool.shutdown(wait=not terminate, cancel_futures=True)
+    for proc in procs if terminate else []:
+        proc.terminate()

@@ -10,16 +10,14 @@ disk). A study whose surfaces are not built from DAS3 is refused with one line (
 
 from __future__ import annotations
 
-import multiprocessing as mp
 import os
 import platform
 import sys
 import time
 from collections.abc import Sequence
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
-from exuchair.child_process import exit_with_parent
+from exuchair.child_process import close_pool, worker_pool
 from exuchair.cli import Parser, UsageError, run
 from exuchair.fileio import check_output_dir
 from exuchair.replay import replay
@@ -73,21 +71,16 @@ def run_loads(study: Path, grid: Grid, entries: Entries, workers: int = 1, log=p
             results += _config_loads(cases, paths)
             log(f"  {c}: {len(cases)} cases")
         return results
-    for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
-        os.environ.setdefault(var, "1")  # one core per worker, as ocp.study's pools
-    ctx = mp.get_context("spawn")  # CasADi and fork do not mix
-    pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=exit_with_parent)
+    pool = worker_pool(workers)
     try:
         futures = {c: pool.submit(_config_loads, *a) for c, a in args.items()}
         for c, f in futures.items():
             results += f.result()
             log(f"  {c}: {len(args[c][0])} cases")
     except BaseException:  # Ctrl-C or a failed worker: end the running tasks too
-        pool.shutdown(wait=False, cancel_futures=True)
-        for proc in list((getattr(pool, "_processes", None) or {}).values()):
-            proc.terminate()
+        close_pool(pool, terminate=True)
         raise
-    pool.shutdown()
+    close_pool(pool)
     return results
 
 

@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
-from exuchair.child_process import exit_with_parent
+from exuchair.child_process import close_pool, worker_pool
 from exuchair.cli import UsageError
 from exuchair.fileio import atomic_write_text
 from ocp.continuation import (
@@ -192,27 +192,15 @@ class LocalBackend:
     """``--workers N`` single-process pools ('spawn': CasADi and fork do not mix)."""
 
     def __init__(self, workers: int):
-        import multiprocessing as mp
-        from concurrent.futures import ProcessPoolExecutor
-
-        for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
-            os.environ.setdefault(var, "1")  # one core per worker
-        ctx = mp.get_context("spawn")
-        self.pools = [ProcessPoolExecutor(max_workers=1, mp_context=ctx, initializer=exit_with_parent)
-                      for _ in range(workers)]  # workers end with this process (and ignore Ctrl-C)
+        self.pools = [worker_pool(1) for _ in range(workers)]  # end with this process, ignore Ctrl-C
         self.slots = [Slot(f"local-{k}", (lambda t, p=p: p.submit(run_task, t)))
                       for k, p in enumerate(self.pools)]
         self.description = f"local process pool, {workers} worker(s)"
 
     def close(self, terminate: bool = False) -> None:
-        """Shut the pools down and wait for their processes to end (a pool left to end by itself
-        can raise at interpreter exit, CPython gh-83279); ``terminate`` (after Ctrl-C or an error)
-        ends running tasks instead of waiting for them."""
+        """Shut the pools down (``exuchair.child_process.close_pool``)."""
         for p in self.pools:
-            procs = list((getattr(p, "_processes", None) or {}).values())  # shutdown forgets them
-            p.shutdown(wait=not terminate, cancel_futures=True)
-            for proc in procs if terminate else []:
-                proc.terminate()
+            close_pool(p, terminate)
 
 
 class DaskBackend:
