@@ -93,7 +93,7 @@ def install_switches(clutch: OneWayClutch, caster: CasterContact) -> None:
     """One PostNewton function for both: the clutch first; while it shortens a step to locate
     an engagement, the casters wait for the shorter step."""
     mbs = clutch.model.mbs
-    clutch.install()
+    clutch.attach()
     caster.attach()
 
     def post_newton(mbs_, t: float) -> list[float]:

@@ -63,7 +63,7 @@ BODIES = ("chassis", "wheel", "upper_arm", "forearm", "lever")
 JOINTS = ("shoulder", "elbow", "hand", "pivot", "axle")
 # Data coordinates of the clutch state node: engaged (1) or free (0); the end time [s] of the
 # step of the last switch and its estimated time [s] (-inf and 0 before the first switch).
-CLUTCH_ENGAGED, CLUTCH_SWITCH_STEP, CLUTCH_EVENT_TIME = 0, 1, 2
+CLUTCH_ENGAGED = 0  # (offsets of the other two: exuchair.switching)
 
 OVT = exu.OutputVariableType
 

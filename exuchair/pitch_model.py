@@ -58,7 +58,7 @@ from exuchair.pitch_statics import caster_axle, chassis_layout
 OVT = exu.OutputVariableType
 # Data coordinates of the caster state node (after the clutch's three): in contact (1) or
 # lifted (0), end time [s] of the step of the last switch, its estimated time [s].
-CASTER_CONTACT, CASTER_SWITCH_STEP, CASTER_EVENT_TIME = 3, 4, 5
+CASTER_CONTACT = 3  # (offsets of the other two: exuchair.switching)
 REL = [2, 5, 8]  # theta of wheel, lever, chassis in the grouped coordinates (wheel, lever, chassis)
 
 

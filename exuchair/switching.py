@@ -22,6 +22,8 @@ from dataclasses import dataclass
 import exudyn as exu
 
 START_OF_STEP = exu.ConfigurationType.StartOfStep
+SWITCH_STEP, EVENT_TIME = 1, 2  # data coordinates after a switch's state: end time [s] of the step
+# of its last switch, and that switch's estimated time [s]
 
 
 @dataclass
@@ -41,7 +43,7 @@ class PostNewtonSwitch:
     Needs the attributes ``model``, ``logic`` (with ``dwell`` and ``locate`` [s]), ``events``,
     ``restored``, ``_last`` and ``_active`` (the dataclass fields of the subclasses)."""
 
-    index = 0  # first of the three data coordinates
+    index = 0  # first of the three data coordinates: on (1) / off (0), then SWITCH_STEP, EVENT_TIME
     kinds = ("on", "off")  # event names of switching on and off
 
     # ------------------------------------------------------------------ the subclasses' part
@@ -91,9 +93,9 @@ class PostNewtonSwitch:
             self.restored += 1
             return [1.0, -1.0]
         a, b = self._read(mbs, on)
-        if t <= state[k + 1] + self.logic.dwell:  # one switch per step and dwell
+        if t <= state[k + SWITCH_STEP] + self.logic.dwell:  # one switch per step and dwell
             if on != bool(sd.GetDataCoordinates(configuration=START_OF_STEP)[k] > 0.5):
-                self.events.append(ClutchEvent(self.kinds[0 if on else 1], t, float(state[k + 2])))
+                self.events.append(ClutchEvent(self.kinds[0 if on else 1], t, float(state[k + EVENT_TIME])))
             return self._accept(t, a, b)
         if self._turns_on(on, a, b):
             turn_on, now, before = True, a, (self._last[1] if self._last else a)
@@ -107,7 +109,7 @@ class PostNewtonSwitch:
         redo = self._located_step(frac, h) if turn_on and self.logic.locate > 0.0 else None
         if redo is not None:
             return [1.0, redo]
-        state[k], state[k + 1], state[k + 2] = float(turn_on), t, t0 + frac * h
+        state[k], state[k + SWITCH_STEP], state[k + EVENT_TIME] = float(turn_on), t, t0 + frac * h
         sd.SetDataCoordinates(state)
         self._switch(mbs, turn_on)
         return [1.0, -1.0]
