@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import hashlib
 import importlib.util
+from functools import cache
 from pathlib import Path
 from typing import NamedTuple
 
@@ -46,6 +47,7 @@ class BuiltNLP(NamedTuple):
     ubg: np.ndarray
 
 
+@cache  # the source of a running process does not change
 def _source_digest() -> bytes:
     h = hashlib.sha256()
     for name in SOURCE_PACKAGES:
