@@ -17,6 +17,7 @@ from exuchair.fileio import figure_png
 from exuchair.replay_series import Replay
 from exuchair.result import Result
 from exuchair.shoulder_loads import (
+    LOAD_SHARE,
     LoadsError,
     ShoulderLoads,
     check_source,
@@ -84,9 +85,9 @@ def shoulder_figure(L: ShoulderLoads) -> Figure:
     axs[1].plot(pct, L.gh.magnitude / bw, "k", lw=1.4, label="|F_GH|")
     axs[1].set_ylabel("GH force on scapula\n[body weight]")
     axs[1].legend(fontsize=7, ncol=2, loc="best")
-    ratio = np.where(L.gh.magnitude >= 0.1 * L.gh.magnitude.max(), L.gh.shear_ratio, np.nan)
+    ratio = np.where(L.gh.magnitude >= LOAD_SHARE * L.gh.magnitude.max(), L.gh.shear_ratio, np.nan)
     axs[2].plot(pct, ratio, "C3")
-    axs[2].set_ylabel("shear / compression [-]\n(|F_GH| >= 10 % of peak)")
+    axs[2].set_ylabel(f"shear / compression [-]\n(|F_GH| >= {100 * LOAD_SHARE:.0f} % of peak)")
     axs[0].set_title(_title(L), fontsize=9)
     fig.tight_layout()
     return fig
