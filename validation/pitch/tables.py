@@ -127,10 +127,8 @@ def sweep_figure(p: PitchPass) -> Figure:
         cases = [c for c in p.base if c.cond == cond]
         if not cases:
             continue
-        share = []
-        for s in xs:
-            lifting = sum(1 for c in cases if (needed_shift(p, c) is None or needed_shift(p, c) > s + 1e-12))
-            share.append(100.0 * lifting / len(cases))
+        need = [needed_shift(p, c) for c in cases]
+        share = [100.0 * sum(1 for n in need if n is None or n > s + 1e-12) / len(cases) for s in xs]
         ax.plot(100 * np.array(xs), share, "o-", label=cond.label)
     ax.set_xlabel("seated body's CoM moved forward [cm]")
     ax.set_ylabel("cases whose casters lift [%]")
