@@ -182,7 +182,8 @@ class Pitch:
 
     Positions are relative to the rear axle [m] (x forward, y up, chair level). ``trunk_*``: the
     seated body without arms (Winter 2009 in the posture of exuchair.seated_body; a new
-    user.height or user.mass rescales them). ``frame_*``: the chair frame without rear wheels
+    user.height or user.mass in a parameter file rescales them, a new chair axle there shifts
+    them: the body stays at the shoulder). ``frame_*``: the chair frame without rear wheels
     and casters (chosen: 5 kg centred between axle and casters at seat-rail height, radius of
     gyration about 0.25 m). ``caster_x`` is the wheelbase (caster axles forward of the rear axle),
     ``caster_radius`` the caster wheel radius, ``caster_mass`` both casters (wheel + fork, part of
@@ -313,19 +314,29 @@ def from_dict(data: dict[str, Any], base: Params | None = None) -> Params:
 
     Unknown keys and non-physical values raise ParameterError naming the key. A new
     ``user.height`` or ``user.mass`` rescales both arm segments and the seated trunk
-    (pitch.trunk_*) with Winter's proportions; values given in ``data`` still override them.
+    (pitch.trunk_*) with Winter's proportions, placed against the resulting chair's axle; a new
+    ``chair.axle_x``/``axle_y`` alone keeps the body where it sits relative to the shoulder, so
+    the trunk's axle-relative position shifts the other way. Values given in ``data`` win.
     """
     base = base or Params()
     user = data.get("user") if isinstance(data, dict) else None
-    if isinstance(user, dict) and {"height", "mass"} & user.keys():
+    rescaled = isinstance(user, dict) and bool({"height", "mass"} & user.keys())
+    if rescaled:
         height, mass = user.get("height", base.user.height), user.get("mass", base.user.mass)
         check_value("user.height", height)
         check_value("user.mass", mass)
-        user = scaled_user(float(height), float(mass))
-        tx, ty, ti = _trunk(user, base.chair)
-        trunk = replace(base.pitch, trunk_com_x=tx, trunk_com_y=ty, trunk_inertia=ti)
-        base = replace(base, user=user, pitch=trunk)
-    return _merge(base, data, "")
+        base = replace(base, user=scaled_user(float(height), float(mass)))
+    p = _merge(base, data, "")
+    if rescaled:
+        trunk = _trunk(p.user, p.chair)
+    else:  # the body stays on the shoulder: an axle moved by d puts the trunk d behind where it was
+        q = base.pitch
+        trunk = (q.trunk_com_x - (p.chair.axle_x - base.chair.axle_x),
+                 q.trunk_com_y - (p.chair.axle_y - base.chair.axle_y), q.trunk_inertia)
+    given = data.get("pitch", {}).keys()
+    derived = {k: v for k, v in zip(("trunk_com_x", "trunk_com_y", "trunk_inertia"), trunk, strict=True)
+               if k not in given}
+    return replace(p, pitch=replace(p.pitch, **derived))
 
 
 def _keys(data: Any, prefix: str = "") -> set[str]:

@@ -235,9 +235,11 @@ def test_every_value_is_overridable(tmp_path: Path) -> None:
         p = load_params(write(tmp_path, text, f"o{i}.toml"), base)
         got = leaves(to_dict(p))
         assert got[key] == new, key
-        # stature and body mass rescale the arm segments and the seated trunk (tested
-        # separately); all else stays
-        dependent = (key,) if key not in ("user.height", "user.mass") else ("user.", "pitch.trunk_")
+        # stature and body mass rescale the arm segments and the seated trunk, an axle move
+        # shifts the trunk (both tested separately); all else stays
+        dependent = {"user.height": ("user.", "pitch.trunk_"), "user.mass": ("user.", "pitch.trunk_"),
+                     "chair.axle_x": (key, "pitch.trunk_com_x"),
+                     "chair.axle_y": (key, "pitch.trunk_com_y")}.get(key, (key,))
         assert {k: v for k, v in got.items() if not k.startswith(dependent)} == \
             {k: v for k, v in keys.items() if not k.startswith(dependent)}
         pj = load_params(write(tmp_path, json.dumps(nested(key, new)), f"o{i}.json"), base)
@@ -389,6 +391,34 @@ def test_new_stature_rescales_the_seated_trunk():
     assert tall.pitch.caster_x == base.pitch.caster_x
     custom = from_dict({"user": {"height": 1.90}, "pitch": {"trunk_com_x": 0.1}})
     assert custom.pitch.trunk_com_x == 0.1
+
+
+def test_the_seated_body_stays_at_the_shoulder_when_the_axle_moves():
+    """A file that moves the axle keeps the trunk where it was relative to the shoulder (the
+    origin), with or without a new stature: the axle-relative trunk shifts by minus the move. A
+    complete dict (a result file) keeps its explicit trunk: no second shift on reading it back."""
+    from exuchair.params import from_complete_dict, from_dict, to_dict
+    from exuchair.seated_body import seated_body
+
+    base = Params()
+    moved = from_dict({"chair": {"axle_x": 0.10, "axle_y": -0.70}})
+    for k, axle in (("x", "axle_x"), ("y", "axle_y")):
+        before = getattr(base.chair, axle) + getattr(base.pitch, f"trunk_com_{k}")
+        after = getattr(moved.chair, axle) + getattr(moved.pitch, f"trunk_com_{k}")
+        assert after == pytest.approx(before, abs=1e-15)
+    assert moved.pitch.trunk_com_x == pytest.approx(base.pitch.trunk_com_x - 0.05, abs=1e-15)
+    assert moved.pitch.trunk_inertia == base.pitch.trunk_inertia
+    # a new stature is placed against the file's own axle, not the base's
+    tall = from_dict({"user": {"height": 1.90}, "chair": {"axle_x": 0.10}})
+    b = seated_body(1.90, base.user.mass)
+    assert (tall.pitch.trunk_com_x, tall.pitch.trunk_com_y) == pytest.approx(
+        (b.com[0] - 0.10, b.com[1] - base.chair.axle_y), abs=1e-15)
+    # on a base with its own trunk, the move shifts that trunk; explicit values still win
+    custom = from_dict({"pitch": {"trunk_com_x": 0.2}})
+    assert from_dict({"chair": {"axle_x": 0.0}}, base=custom).pitch.trunk_com_x == pytest.approx(0.25)
+    assert from_dict({"chair": {"axle_x": 0.0}, "pitch": {"trunk_com_x": 0.1}}).pitch.trunk_com_x == 0.1
+    assert from_complete_dict(to_dict(moved)) == moved
+    assert from_dict({}) == base
 
 
 def test_the_ocps_fingerprint_ignores_the_pitch_values():
