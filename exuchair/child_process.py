@@ -123,6 +123,9 @@ def close_pool(pool: ProcessPoolExecutor, terminate: bool = False) -> None:
     raise at interpreter exit, CPython gh-83279); ``terminate`` (after Ctrl-C or an error) ends
     running tasks instead of waiting for them."""
     procs = list((getattr(pool, "_processes", None) or {}).values())  # shutdown forgets them
-    pool.shutdown(wait=not terminate, cancel_futures=True)
     for proc in procs if terminate else []:
         proc.terminate()
+    # After a terminate the pool fails its pending tasks itself; a pending task cancelled before
+    # (by shutdown's cancel_futures or by Executor.map on Ctrl-C) makes that raise in its
+    # manager thread on CPython 3.11 (gh-107219): so no cancelling here, and callers submit.
+    pool.shutdown(wait=True, cancel_futures=not terminate)

@@ -66,8 +66,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         runner = Runner(args.workers, args.step)
         try:
             p = pitch_pass(Path(args.study), runner, shifts, configs)
-        finally:
-            runner.close()
+        except BaseException:  # Ctrl-C or a failed replay: end the running tasks too
+            runner.close(terminate=True)
+            raise
+        runner.close()
         if not p.base:
             which = f" of {args.configs}" if configs else ""
             raise UsageError(f"--study {args.study}: no converged case{which}")

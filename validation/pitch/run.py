@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
+from exuchair.child_process import close_pool, worker_pool
 from exuchair.pitch_report import pitch_metrics
 from exuchair.pitch_statics import system_com
 from exuchair.replay import SolverOptions, metrics, replay
@@ -68,23 +69,22 @@ class Runner:
 
     def __init__(self, workers: int = 1, step: float = 1e-3):
         self.step, self.replays = step, 0
-        self.pool = None
-        if workers > 1:
-            import multiprocessing as mp
-            from concurrent.futures import ProcessPoolExecutor
-
-            self.pool = ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"))
+        self.pool = worker_pool(workers) if workers > 1 else None
 
     def map(self, tasks: Sequence[Task]) -> list[dict]:
         """The rows of ``tasks``, in order."""
         self.replays += len(tasks)
         if self.pool is None:
             return [run_task(t, self.step) for t in tasks]
-        return list(self.pool.map(run_task, tasks, [self.step] * len(tasks), chunksize=1))
+        # submit, not Executor.map: map cancels its pending tasks on Ctrl-C, which close_pool's
+        # terminate cannot take on CPython 3.11 (exuchair.child_process.close_pool)
+        futures = [self.pool.submit(run_task, t, self.step) for t in tasks]
+        return [f.result() for f in futures]
 
-    def close(self) -> None:
+    def close(self, terminate: bool = False) -> None:
+        """End the pool (``exuchair.child_process.close_pool``); ``terminate`` after Ctrl-C or an error."""
         if self.pool is not None:
-            self.pool.shutdown()
+            close_pool(self.pool, terminate)
 
 
 @dataclass
