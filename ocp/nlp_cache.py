@@ -4,9 +4,10 @@ Building the NLP of ``ocp.derivatives`` (per-point derivative functions, their g
 to find the compiled libraries, the symbolic assembly of Hessian and Jacobian) takes ~0.5 s;
 loading its CasADi serialization ~0.1 s, and the loaded functions compute the same numbers bit
 for bit (tested). A file is keyed by everything the functions are built from: the parameters
-(but the default gear ratio, which the NLP takes as a decision variable: tested), the EMA
-surface, mesh and scheme, CasADi's version, the compile flags and the source of every module
-of ``exuchair`` and ``ocp``, so a code change never loads an old build. Files are written
+(but the default gear ratio, which the NLP takes as a decision variable, and the pitch group,
+which no level model reads: ``ocp_json``; both tested), the EMA surface, mesh and scheme,
+CasADi's version, the compile flags and the source of every module of ``exuchair`` and
+``ocp``, so a code change never loads an old build. Files are written
 atomically with a SHA-256 of their payload; one that does not verify or does not load (e.g. its
 compiled libraries were removed) is rebuilt and replaced. They live beside the compiled
 libraries ($EXUCHAIR_JIT_CACHE, ``ocp.derivatives.cache_dir``), about 7 MB each.
@@ -25,7 +26,7 @@ import numpy as np
 
 from exuchair.ema import EMASurface
 from exuchair.fileio import atomic_write_bytes
-from exuchair.params import Params, to_json
+from exuchair.params import Params, ocp_json
 from ocp.derivatives import COMPILE_FLAGS, cache_dir, compiled_nlp
 from ocp.transcription import Transcription
 
@@ -60,7 +61,7 @@ def _source_digest() -> bytes:
 def nlp_key(params: Params, ema: EMASurface, tr: Transcription) -> str:
     """Hex key of the NLP of a configuration (module doc: what it covers)."""
     h = hashlib.sha256(_source_digest())
-    h.update(to_json(params.with_gear(1.0)).encode())  # the gear is a decision variable (tested)
+    h.update(ocp_json(params.with_gear(1.0)).encode())  # gear: a decision variable; pitch: unused (tested)
     for k in ("gamma", "gamma_dot", "tau_ago", "tau_ant"):
         h.update(np.ascontiguousarray(getattr(ema, k), dtype="<f8").tobytes())
     h.update(f"|nodes={tr.nodes}|scheme={tr.scheme}|vars={tr.layout.size}"

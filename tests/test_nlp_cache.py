@@ -16,7 +16,7 @@ import pytest
 from exuchair.ema import shipped_surface
 from exuchair.params import configuration
 from ocp.derivatives import cache_dir, compile_functions
-from ocp.nlp_cache import MAGIC, BuiltNLP, _load, _store, cached_nlp, nlp_key
+from ocp.nlp_cache import MAGIC, BuiltNLP, _build, _load, _store, cached_nlp, nlp_key
 from ocp.problem import LeverOCP
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -62,12 +62,17 @@ def test_key_follows_what_the_nlp_is_built_from():
     assert len({key, nlp_key(heavier, ema, tr), nlp_key(p, weaker, tr), nlp_key(p, ema, coarse)}) == 4
 
 
-def test_the_nlp_does_not_depend_on_the_default_gear(cache):
-    """Why the key may drop the default gear ratio: the built functions are the same bytes."""
+def test_the_nlp_does_not_depend_on_the_default_gear_nor_the_pitch_values(cache):
+    """Why the key may drop the default gear ratio and the pitch group (it hashes ocp_json):
+    the built functions are the same bytes."""
     p, ema = configuration("C2"), shipped_surface("C2")
-    a, b = (cached_nlp(q, ema, LeverOCP(q, ema).transcription) for q in (p, p.with_gear(0.5)))
-    assert [f.serialize() for f in (a.nlp, a.options["hess_lag"], a.options["jac_g"])] == \
-        [f.serialize() for f in (b.nlp, b.options["hess_lag"], b.options["jac_g"])]
+    casters = replace(p, pitch=replace(p.pitch, caster_x=0.6, trunk_com_x=0.1))
+    tr = LeverOCP(p, ema).transcription
+    assert nlp_key(casters, ema, tr) == nlp_key(p, ema, tr)
+    built = [cached_nlp(q, ema, LeverOCP(q, ema).transcription) for q in (p, p.with_gear(0.5))]
+    built.append(_build(LeverOCP(casters, ema).transcription))  # built, not loaded from the cache
+    a, *others = ([f.serialize() for f in (b.nlp, b.options["hess_lag"], b.options["jac_g"])] for b in built)
+    assert all(o == a for o in others)
 
 
 def test_damaged_file_is_rebuilt(cache):
