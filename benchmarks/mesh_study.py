@@ -65,7 +65,7 @@ def main(argv: list[str] | None = None) -> int:
         for nodes in meshes:
             ocp = LeverOCP(p, ema, nodes, scheme)
             sols = [s for _, s in run_chain(ocp, chain(SPEED, 0.0), GEAR)]
-            sol = sols[-1]
+            sol = ocp.polish(sols[-1], GEAR)  # as the study reports a case: tol 1e-11, not the steps' 1e-6
             warm = statistics.median(s.solve_time_s for s in sols[1:])
             rows.append((scheme, nodes, sol, warm, max_defect(ocp, sol), ocp.transcription.layout.size))
             print(f"{scheme}, {nodes} points/phase: objective J {sol.objective:.6f}, median warm solve "

@@ -91,9 +91,10 @@ def solve(config: str, variant: str, gear: float) -> tuple[float | None, float |
     """(J, duty cycle, IPOPT status) of the case at ``gear`` by the paper's continuation."""
     ocp = LeverOCP(variant_params(config, variant).with_gear(gear), variant_surface(config, variant))
     try:
-        *_, (_, sol) = run_chain(ocp, chain(SPEED, 0.0), gear)
+        *_, (_, last) = run_chain(ocp, chain(SPEED, 0.0), gear)
     except ContinuationError as exc:
         return None, None, exc.solution.status
+    sol = ocp.polish(last, gear)  # as the study reports a case
     return sol.objective, sol.T1 / (sol.T1 + sol.T2), sol.status
 
 

@@ -107,10 +107,10 @@ def solve(p: Params, surface: EMASurface, gear: float) -> float | None:
     """J (Eq. 14) at 1.0 m/s by the paper's continuation, or None if a step does not converge."""
     ocp = LeverOCP(p.with_gear(gear), surface)
     try:
-        *_, (_, sol) = run_chain(ocp, level_steps(SPEED), gear)
+        *_, (_, last) = run_chain(ocp, level_steps(SPEED), gear)
     except ContinuationError:
         return None
-    return sol.objective
+    return ocp.polish(last, gear).objective  # as the study reports a case
 
 
 def table(rows: list[tuple[str, str, dict[str, float | None]]]) -> list[str]:

@@ -211,7 +211,7 @@ def _check_text(data: dict, where: str) -> None:
 
 
 def _check_extra(extra: dict, data: dict, where: str) -> None:
-    """The optional keys written by ocp.solve and the study: nodes, scheme, study_key."""
+    """The optional keys written by ocp.solve and the study: nodes, scheme, study_key, ipopt_tol."""
     if "nodes" in extra:
         v = extra["nodes"]
         per_phase = int(np.sum(data["phase"] == 1))
@@ -220,3 +220,7 @@ def _check_extra(extra: dict, data: dict, where: str) -> None:
     for k in ("scheme", "study_key"):
         if k in extra and (extra[k].shape != () or extra[k].dtype.kind != "U"):
             raise ResultError(f"{where}: {k} must be a text")
+    if "ipopt_tol" in extra:
+        v = extra["ipopt_tol"]
+        if v.shape != () or v.dtype.kind != "f" or not 0.0 < float(v) < 1.0:
+            raise ResultError(f"{where}: ipopt_tol must be a number in (0, 1), got {v!r}")

@@ -106,4 +106,4 @@ def to_result(ocp: LeverOCP, sol: Solution, config: str) -> Result:
         slope_deg=sol.slope_deg, gear=sol.gear, config=config, status=sol.status,
         iterations=sol.iterations, solve_time_s=sol.solve_time_s,
         params=ocp.params.with_gear(sol.gear), ema=ocp.ema,
-        extra={"scheme": np.array(ocp.scheme), "nodes": np.array(n)})
+        extra={"scheme": np.array(ocp.scheme), "nodes": np.array(n), "ipopt_tol": np.array(sol.tol)})

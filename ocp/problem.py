@@ -20,13 +20,16 @@ Choices beyond the paper (README, "OCP"):
   which the chain closes within the joint limits (Eq. 23), intersected with the surface's grid.
   Optional bounds of the parameter set (Bounds: lever inset, lever-speed bound, per-phase
   durations; all off by default) narrow these, as the published computation did.
+- A reported case is polished (``LeverOCP.polish``): its converged continuation step solved again
+  to IPOPT tol 1e-11, since at the steps' 1e-6 the objective still depends on the path (up to
+  1e-3 relative) and no longer does once polished (1.5e-7, measured).
 """
 
 from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import casadi as ca
 import numpy as np
@@ -41,6 +44,13 @@ from ocp.guess import initial_guess
 from ocp.iteration_callback import CYCLE_STATUS, IterationWatch
 from ocp.nlp_cache import BuiltNLP, cached_nlp
 from ocp.transcription import NU, NX1, NX2, Limits, Transcription
+
+TOL = 1e-6  # IPOPT tol and constr_viol_tol of every continuation step
+# IPOPT tol of the polish of a reported case (LeverOCP.polish). Measured on the 203 converged cases
+# of the study, each reached by two paths (MUMPS's default ordering and METIS): at TOL the paths'
+# J differ by up to 9.6e-4 (median 1.3e-5); polished to 1e-10 by up to 2.9e-6, to 1e-11 by up to
+# 1.5e-7 (t1, t2 by 3.4e-7), in a median of 6 and at most 11 iterations.
+POLISH_TOL = 1e-11
 
 
 @dataclass
@@ -64,6 +74,7 @@ class Solution:
     w: np.ndarray = field(repr=False)
     lam_x: np.ndarray = field(repr=False)
     lam_g: np.ndarray = field(repr=False)
+    tol: float = TOL  # IPOPT tolerance the solution met: TOL, or POLISH_TOL once polished
 
 
 def lever_range(params: Params, ema: EMASurface) -> tuple[float, float]:
@@ -147,8 +158,9 @@ class LeverOCP:
         return self.transcription.bounds(self.limits, gear)
 
     # ------------------------------------------------------------------ solving
-    def solver(self, warm: bool, fallback: bool = False) -> ca.Function:
-        """IPOPT solver (exact Hessian, tol 1e-6); a warm variant takes multipliers too.
+    def solver(self, warm: bool, fallback: bool = False, polish: bool = False) -> ca.Function:
+        """IPOPT solver (exact Hessian, tol TOL); a warm variant takes multipliers too, and the
+        ``polish`` variant is the warm one stopping at POLISH_TOL.
 
         Warm-start settings were chosen by measurement (benchmarks/ocp_benchmark.py): with the
         adaptive barrier update and mu_init = 1e-6 a 0.1 m/s continuation step takes a median of
@@ -156,17 +168,19 @@ class LeverOCP:
         monotone update; ``solve`` retries a failed cold start with it (measured: the isometric
         B1 surface at gear 2.0 fails with the adaptive update at 0.1 m/s, converges with it).
         """
-        key = "warm" if warm else ("cold_monotone" if fallback else "cold")
+        key = "polish" if polish else "warm" if warm else ("cold_monotone" if fallback else "cold")
         if key not in self._solvers:
-            opts = {"ipopt.tol": 1e-6, "ipopt.constr_viol_tol": 1e-6, "ipopt.print_level": 0,
+            opts = {"ipopt.tol": TOL, "ipopt.constr_viol_tol": TOL, "ipopt.print_level": 0,
                     "ipopt.sb": "yes", "print_time": False, "ipopt.max_iter": 3000,
                     "ipopt.mu_strategy": "monotone" if fallback else "adaptive",
                     "iteration_callback": self._watch}  # stops on Ctrl-C or a cycle (ocp.iteration_callback)
-            if warm:
+            if warm or polish:
                 opts.update({"ipopt.warm_start_init_point": "yes", "ipopt.mu_init": 1e-6,
                              "ipopt.warm_start_bound_push": 1e-9, "ipopt.warm_start_mult_bound_push": 1e-9,
                              "ipopt.warm_start_slack_bound_push": 1e-9})
             opts.update(self._ipopt_options)
+            if polish:
+                opts.update({"ipopt.tol": POLISH_TOL, "ipopt.constr_viol_tol": POLISH_TOL})
             if self.scheme == "hermite-simpson":  # same NLP, compiled block-sparse derivatives
                 if self._compiled is None:  # built once per machine, then loaded (ocp.nlp_cache)
                     t0 = time.perf_counter()
@@ -185,13 +199,16 @@ class LeverOCP:
         return self._solvers[key]
 
     def solve(self, speed: float, slope_deg: float = 0.0, gear: float | str = 1.0,
-              guess: Solution | np.ndarray | None = None) -> Solution:
-        """Solve one case; warm-start from a previous Solution, or cold-start from a generated guess."""
+              guess: Solution | np.ndarray | None = None, polish: bool = False) -> Solution:
+        """Solve one case; warm-start from a previous Solution, or cold-start from a generated guess;
+        ``polish`` (with a Solution) stops at POLISH_TOL instead of TOL."""
         if not (math.isfinite(speed) and speed > 0):
             raise ValueError(f"mean speed must be > 0 m/s, got {speed}")
         lbx, ubx = self.bounds(gear)
         pv = [speed, math.radians(slope_deg)]
         warm = isinstance(guess, Solution)
+        if polish and not warm:
+            raise ValueError("a polish starts from a Solution")
         if warm:
             w0 = guess.w.copy()
             extra = {"lam_x0": guess.lam_x, "lam_g0": guess.lam_g}
@@ -202,7 +219,7 @@ class LeverOCP:
             w0 = initial_guess(self.transcription, self.limits, speed, start_gear) if guess is None else guess
             extra = {}
         w0 = np.clip(w0, lbx, ubx)
-        solver = self.solver(warm)
+        solver = self.solver(warm, polish=polish)
         t0 = time.perf_counter()
         lbg, ubg = (self._compiled.lbg, self._compiled.ubg) if self._compiled is not None \
             else (self.transcription.lbg, self.transcription.ubg)
@@ -226,4 +243,14 @@ class LeverOCP:
             objective=float(sol["f"]), speed=speed, slope_deg=slope_deg,
             success=bool(stats["success"]), status=status,
             iterations=int(stats.get("iter_count", -1)), solve_time_s=elapsed,
-            w=w, lam_x=np.asarray(sol["lam_x"]).ravel(), lam_g=np.asarray(sol["lam_g"]).ravel())
+            w=w, lam_x=np.asarray(sol["lam_x"]).ravel(), lam_g=np.asarray(sol["lam_g"]).ravel(),
+            tol=POLISH_TOL if polish else TOL)
+
+    def polish(self, sol: Solution, gear: float | str) -> Solution:
+        """``sol`` solved again from itself to POLISH_TOL: what a reported case stores, the same
+        to ~1e-7 whichever path of continuation steps reached it. Iterations and time include
+        ``sol``'s; where the polish does not converge, ``sol``'s point (its ``tol`` stays TOL)."""
+        p = self.solve(sol.speed, sol.slope_deg, gear, sol, polish=True)
+        spent = {"iterations": sol.iterations + p.iterations,
+                 "solve_time_s": sol.solve_time_s + p.solve_time_s}
+        return replace(p if p.success else sol, **spent)

@@ -19,7 +19,7 @@ from exuchair.size_limits import OCP_NODES, check_range
 from ocp.collocation import SCHEMES
 from ocp.continuation import ContinuationError, chain, run_chain, to_result
 from ocp.momentum_bound import exceeds, momentum_terms
-from ocp.problem import LeverOCP
+from ocp.problem import POLISH_TOL, LeverOCP
 from ocp.transcription import GEAR_FREE_BOUNDS
 
 
@@ -103,10 +103,16 @@ def main(argv: Sequence[str] | None = None) -> int:
                   f"{sol.status} ({sol.iterations} it, {sol.solve_time_s:.3f} s)", file=sys.stderr)
 
     try:
-        *_, (_, sol) = run_chain(ocp, steps, gear, on_step=report)
+        *_, (_, last) = run_chain(ocp, steps, gear, on_step=report)
     except ContinuationError as exc:
         print(f"python -m ocp.solve: error: {exc}", file=sys.stderr)
         return 1
+    sol = ocp.polish(last, gear)  # the study stores the same number (LeverOCP.polish)
+    iterations += sol.iterations - last.iterations
+    if not args.quiet:
+        print(f"  polish to tol {POLISH_TOL:g}: J = {sol.objective:.6g}  "
+              f"{'converged' if sol.tol == POLISH_TOL else 'did not converge: the step is kept'} "
+              f"({sol.iterations - last.iterations} it)", file=sys.stderr)
     wall = time.perf_counter() - t0
     result = to_result(ocp, sol, args.config)
     files = {args.output: npz_bytes(result.arrays())}
@@ -122,8 +128,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     print(f"objective J      {result.objective:.6g}")
     print(f"duty cycle t1/t2 {result.duty_cycle:.4f}  (t1 = {result.t1:.4f} s, t2 = {result.t2:.4f} s)")
     print(f"cadence 1/t2     {result.cadence:.4f} Hz")
-    print(f"IPOPT            {sol.status}, {sol.iterations} iterations (chain: {len(steps)} solves, "
-          f"{iterations} iterations)")
+    print(f"IPOPT            {sol.status} to tol {sol.tol:g}, {sol.iterations} iterations with the polish "
+          f"(chain: {len(steps)} solves and the polish, {iterations} iterations)")
     print(f"wall time        {wall:.2f} s (build {ocp.build_time_s:.2f} s)  -> {args.output}")
     if args.plot:
         print(f"Fig. 3 traces    -> {args.plot}")

@@ -161,3 +161,31 @@ def test_optional_bounds_narrow_lever_range_speed_and_durations():
     narrow = replace(p, bounds=replace(b, lever_inset_deg=25.0))
     with pytest.raises(ValueError, match="does not cover"):
         lever_range(narrow, ema)
+
+
+def test_a_polished_case_is_the_same_whichever_path_reached_it():
+    """LeverOCP.polish: B2, gear 1.5, 1.0 m/s by the same chain on two round-off-apart paths
+    (MUMPS's default pivot order and METIS). At the steps' tol 1e-6 their objectives differ by
+    about 1e-4; polished they agree to 1e-6 (the study's criterion), meet POLISH_TOL, and the
+    closure of the cycle holds to 1e-9."""
+    from ocp.problem import POLISH_TOL
+
+    p, ema, gear = configuration("B2"), shipped_surface("B2"), 1.5
+    steps, polished = [], []
+    for options in ({}, {"ipopt.mumps_pivot_order": 5}):
+        ocp = LeverOCP(p, ema, ipopt_options=options)
+        *_, (_, sol) = run_chain(ocp, chain(1.0, 0.0), gear)
+        done = ocp.polish(sol, gear)
+        assert done.success and done.tol == POLISH_TOL and sol.tol == 1e-6
+        assert done.iterations > sol.iterations  # the polish's own iterations are counted
+        r = to_result(ocp, done, "B2")
+        assert abs(r.x[-1] - 1.0 * r.t2) < 1e-9 and abs(r.x_dot[-1] - r.x_dot[0]) < 1e-9  # Eq. 24, engagement
+        assert float(r.extra["ipopt_tol"]) == POLISH_TOL
+        steps.append(sol)
+        polished.append(done)
+    assert abs(steps[1].objective / steps[0].objective - 1) > 1e-5  # the paths do differ
+    for k in ("objective", "T1", "T2"):
+        a, b = (getattr(s, k) for s in polished)
+        assert abs(b / a - 1) < 1e-6, k
+    with pytest.raises(ValueError, match="starts from a Solution"):
+        ocp.solve(1.0, 0.0, gear, polish=True)

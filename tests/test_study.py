@@ -221,6 +221,7 @@ def test_reference_numbers(reference):
     assert all(3e-4 < j < 7e-3 for j in J.values())
     assert J[("A0", 1.0)] < 0.00292 and J[("B2", 1.0)] < 0.00168  # Table 2, i_r 1, at 0.5 m/s
     assert all(r.status == "Solve_Succeeded" and 0 < r.duty_cycle < 1 for r in cases.values())
+    assert all(float(r.extra["ipopt_tol"]) == 1e-11 for r in cases.values())  # each case polished
 
 
 def test_the_index_written_from_the_run_equals_one_rebuilt_from_the_files(tmp_path, reference):

@@ -139,7 +139,8 @@ def test_rerun_with_nothing_to_solve_says_so(tmp_path, capsys):
     args = ["--grid", str(grid), "--out", str(tmp_path / "s"), "--workers", "1", "--no-progress"]
     assert study_main(args) == 0
     first = capsys.readouterr().out
-    assert "study: 1/1 cases stored (0 not converged)" in first and "(1 OCP builds, 2 solves)" in first
+    # 0.1 and 0.2 m/s, then the polish of the recorded case
+    assert "study: 1/1 cases stored (0 not converged)" in first and "(1 OCP builds, 3 solves)" in first
     # 2 files per quantity (CSV + Markdown) for the one condition; tables.md beside the folder
     assert f"tables      -> {tmp_path / 's' / 'tables'} (4 files: CSV + Markdown" in first
     assert study_main(args) == 0

@@ -1,10 +1,11 @@
 """The committed study's numbers are reproduced: chains of results/study solved again here give
 every converged cell to 1e-6 relative and the same NA cases.
 
-The study is round-off sensitive (IPOPT stops at tol 1e-6, and a chain can fall into another
-local optimum): a change of the arithmetic anywhere on the path, even one of round-off size,
-moves cells by 1e-5 and more (README, performance), so this is the test that a speed-up changed
-nothing. The default run solves two chains of B2; ``-m slow`` B2 and C2 at every gear.
+Each stored case is its chain's last step polished to tol 1e-11 (``LeverOCP.polish``): at the
+steps' tol 1e-6 a change of the arithmetic anywhere on the path, even one of round-off size,
+moves cells by up to 1e-3, polished by at most 1.5e-7 (measured over the study); a chain can
+still fall into another local optimum, which this test would see. The default run solves two
+chains of B2; ``-m slow`` B2 and C2 at every gear.
 """
 
 from __future__ import annotations
@@ -42,7 +43,8 @@ def reproduce():
         if config not in ocps:
             ocps[config] = LeverOCP(spec.params(), spec.surface(), spec.nodes)
         try:
-            *_, (_, sol) = run_chain(ocps[config], level_steps(SPEED), gear)
+            *_, (_, last) = run_chain(ocps[config], level_steps(SPEED), gear)
+            sol = ocps[config].polish(last, gear)
         except ContinuationError as exc:
             assert not stored.is_file(), f"{case}: converged in results/study, here {exc}"
             return

@@ -34,7 +34,7 @@ from exuchair.params import (
 )
 from exuchair.presets import PRESETS
 from exuchair.size_limits import OCP_NODES, check
-from ocp.problem import lever_range, lever_speed_range
+from ocp.problem import POLISH_TOL, lever_range, lever_speed_range
 from ocp.study.paper import PAPER_GEARS, PAPER_LEVEL_SPEEDS, PAPER_SLOPES
 
 GRID_KEYS = {"configurations", "gears", "speeds", "slopes", "params", "ema", "nodes", "isometric", "preset"}
@@ -109,7 +109,7 @@ def _surface_key(params_json: str, ema: EMASurface, nodes: int | None, max_iter:
     h = hashlib.sha256(params_json.encode())
     for k in ("gamma", "gamma_dot", "tau_ago", "tau_ant"):
         h.update(np.ascontiguousarray(getattr(ema, k), dtype="<f8").tobytes())
-    h.update(f"nodes={nodes}|scheme=hermite-simpson".encode())
+    h.update(f"nodes={nodes}|scheme=hermite-simpson|polish_tol={POLISH_TOL:g}".encode())
     if max_iter is not None:  # a capped study may fail where the default converges: never mixed
         h.update(f"|max_iter={max_iter}".encode())
     return h.hexdigest()[:20]

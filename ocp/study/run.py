@@ -115,11 +115,15 @@ def run_task(task: Task) -> TaskResult:
             solves += 1
             iterations += sol.iterations
             final = sol
-            if k in task.records:
-                res = to_result(ocp, sol, task.spec.name)
+            if k in task.records:  # reported: polished; the chain goes on from the step itself
+                done = ocp.polish(sol, task.gear)
+                solve_s += done.solve_time_s - sol.solve_time_s
+                solves += 1
+                iterations += done.iterations - sol.iterations
+                res = to_result(ocp, done, task.spec.name)
                 res = replace(res, ema=surface, extra={**res.extra, "study_key": np.array(task.spec.key)})
                 records.append(Record(Case(task.spec.name, task.gear, task.records[k]), res,
-                                      res.status, iterations=sol.iterations))
+                                      res.status, iterations=done.iterations))
     except ContinuationError as exc:
         solve_s += exc.solution.solve_time_s
         solves += 1
@@ -381,6 +385,7 @@ def run_study(grid: Grid, out: Path, backend, progress: bool = True, log=print) 
             meta = {**json.loads(prev.read_text()).get("run", {}), "rerun_wall_time_s": round(wall, 2)}
         except (OSError, ValueError):
             pass
+    entries = {c: entries[c] for c in grid.cases() if c in entries}  # the grid's order, as scan gives
     write_index(out, grid, entries, meta)
     if sched.profile:
         atomic_write_text(out / "profile.json", json.dumps(sched.profile, indent=0) + "\n")
