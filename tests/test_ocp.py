@@ -189,3 +189,14 @@ def test_a_polished_case_is_the_same_whichever_path_reached_it():
         assert abs(b / a - 1) < 1e-6, k
     with pytest.raises(ValueError, match="starts from a Solution"):
         ocp.solve(1.0, 0.0, gear, polish=True)
+
+
+def test_a_polish_that_does_not_converge_keeps_the_step(solved):
+    """A polish stopped by IPOPT's iteration cap returns the step's own point at TOL, with the
+    polish's iteration counted: nothing unconverged is passed off as polished."""
+    ocp, sol, _ = solved
+    capped = LeverOCP(ocp.params, ocp.ema, nodes=ocp.nodes, ipopt_options={"ipopt.max_iter": 1})
+    kept = capped.polish(sol, GEAR)
+    assert kept.tol == TOL and kept.success and kept.status == sol.status
+    np.testing.assert_array_equal(kept.w, sol.w)
+    assert kept.objective == sol.objective and kept.iterations == sol.iterations + 1
