@@ -1,7 +1,7 @@
 """Benchmark of the design study: whole ``python -m ocp.study`` commands, median of several runs.
 
     python benchmarks/study_benchmark.py [--runs 3] [--quick] [--empty-cache] [--workers 2]
-                                         [--source DIR ...] [--check]
+                                         [--source DIR ...] [--check] [--slope-path direct]
 
 Each run solves the study into a fresh temporary directory (tables and figures included) and
 records the command's wall time, the CPU time of it and its workers, the study's own solve-phase
@@ -56,6 +56,8 @@ def one_run(source: Path, args, reference: Path) -> list[str]:
                "--no-progress"]
         if args.quick:
             cmd += ["--configs", "B2"]
+        if args.slope_path != "paper":
+            cmd += ["--slope-path", args.slope_path]
         t = run(cmd, source, env)
         if t.returncode != 0:
             return [source.name, "failed", "", "", "", "", "", ""]
@@ -74,6 +76,8 @@ def main() -> int:
     ap.add_argument("--workers", type=int, default=2, help="worker processes (default 2)")
     ap.add_argument("--source", type=Path, action="append", help="source tree(s) to time (default: this one)")
     ap.add_argument("--check", action="store_true", help="compare every run with results/study")
+    ap.add_argument("--slope-path", default="paper", choices=("paper", "direct"),
+                    help="passed to ocp.study (default paper, the SPEC's)")
     args = ap.parse_args()
     if not 1 <= args.runs <= MAX_RUNS or args.workers < 1:
         print(f"error: --runs must lie in 1..{MAX_RUNS} and --workers be >= 1", file=sys.stderr)

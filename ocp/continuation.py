@@ -4,6 +4,11 @@ Level ground: 0.1 m/s, then up in 0.1 m/s steps, each solve warm-started from th
 Slope: from the level 0.5 m/s solution, 1 deg at 0.1 m/s, up to 0.5 m/s in 0.1 m/s steps, then
 1 deg steps to the target slope. A step that does not converge stops its chain and is reported
 with IPOPT's status; it never becomes a result.
+
+``direct_slope_steps`` is a shorter slope path, not the paper's (a study's ``--slope-path
+direct``): from the level 0.5 m/s solution 1 deg steps at 0.5 m/s, then 0.1 m/s steps to the
+target speed. Measured on the 56 slope cases of the study: the same polished optimum to 2.6e-8
+and 2536 instead of 8784 iterations (README, "Performance").
 """
 
 from __future__ import annotations
@@ -62,6 +67,22 @@ def slope_steps(speed: float, slope_deg: float) -> list[Step]:
     if abs(top - speed) > 1e-9:  # a slope case faster than 0.5 m/s: raise speed on the slope
         steps += [Step(v, slope_deg) for v in _ramp(top, speed, SPEED_STEP)[1:]]
     return steps
+
+
+def direct_slope_steps(speed: float, slope_deg: float) -> list[Step]:
+    """The shorter slope path after the level 0.5 m/s solve (module doc): the slope in 1 deg steps
+    at 0.5 m/s, then ``speed`` [m/s] in 0.1 m/s steps, up or down."""
+    top = SLOPE_CHAIN_SPEED
+    steps = [Step(top, s) for s in _ramp(min(SLOPE_STEP, slope_deg), slope_deg, SLOPE_STEP)]
+    if speed > top + 1e-9:
+        steps += [Step(v, slope_deg) for v in _ramp(top, speed, SPEED_STEP)[1:]]
+    elif speed < top - 1e-9:
+        down = [round(top - k * SPEED_STEP, 10) for k in range(1, int((top - speed) / SPEED_STEP + 1e-9) + 1)]
+        steps += [Step(v, slope_deg) for v in down if v > speed + 1e-9] + [Step(speed, slope_deg)]
+    return steps
+
+
+SLOPE_PATHS = {"paper": slope_steps, "direct": direct_slope_steps}  # a study's --slope-path
 
 
 def chain(speed: float, slope_deg: float) -> list[Step]:

@@ -127,6 +127,30 @@ def test_continuation_steps_follow_the_paper():
     assert slope_steps(0.3, 1.0)[-1].speed == pytest.approx(0.3)
 
 
+def test_the_direct_slope_path_reaches_the_papers_optimum():
+    """``--slope-path direct`` (not the paper's): 1 deg steps at 0.5 m/s after the level chain,
+    then 0.1 m/s steps up or down. On B2, gear 1.0, 0.5 m/s on 4 deg it ends, polished, at the
+    optimum of the paper's path to 1e-6, in fewer iterations."""
+    from ocp.continuation import direct_slope_steps, level_steps
+
+    direct4 = direct_slope_steps(0.5, 4.0)
+    assert [s.speed for s in direct4] == [0.5] * 4 and [s.slope_deg for s in direct4] == [1.0, 2.0, 3.0, 4.0]
+    assert [s.speed for s in direct_slope_steps(0.25, 2.0)[2:]] == pytest.approx([0.4, 0.3, 0.25])
+    assert [s.speed for s in direct_slope_steps(0.7, 1.0)] == pytest.approx([0.5, 0.6, 0.7])
+    gear = 1.0
+    ocp = LeverOCP(configuration("B2"), shipped_surface("B2"))
+    *_, (_, level) = run_chain(ocp, level_steps(0.5), gear)
+    ends, its = [], []
+    for steps in (slope_steps(0.5, 4.0), direct_slope_steps(0.5, 4.0)):
+        sols = [s for _, s in run_chain(ocp, steps, gear, start=level)]
+        ends.append(ocp.polish(sols[-1], gear))
+        its.append(sum(s.iterations for s in sols))
+    paper, direct = ends
+    for k in ("objective", "T1", "T2"):
+        assert abs(getattr(direct, k) / getattr(paper, k) - 1) < 1e-6, k
+    assert its[1] < its[0] / 2
+
+
 def test_mesh_below_the_minimum_is_rejected():
     p = configuration("B2")
     with pytest.raises(ValueError, match=f"at least {MIN_NODES} collocation points"):

@@ -84,6 +84,26 @@ def test_spec_grid_is_224_cases_in_56_chains():
         assert sum(len(t.records) for t in chain_tasks) == 4
 
 
+def test_the_direct_slope_path_plans_shorter_slope_chains_under_other_keys(tmp_path, capsys):
+    """--slope-path direct: the level tasks as before, each slope task 1 deg steps at 0.5 m/s from
+    the level 0.5 m/s solution; other case keys, so its cases never mix with the paper path's,
+    and no default folder (which holds the paper path's study)."""
+    from exuchair.cli import run
+    from ocp.continuation import direct_slope_steps
+
+    paper, direct = spec_grid(configs=["B2"]), spec_grid(configs=["B2"], slope_path="direct")
+    assert paper.specs["B2"].key != direct.specs["B2"].key
+    a, b = plan(paper, set(paper.cases())), plan(direct, set(direct.cases()))
+    assert len(a) == len(b)
+    for ta, tb in zip(a, b, strict=True):
+        sloped = any(s.slope_deg for s in ta.steps)
+        assert tb.steps == (direct_slope_steps(0.5, 4.0) if sloped else ta.steps)
+        assert tb.parent == ta.parent and list(tb.records.values()) == list(ta.records.values())
+        assert all(k == len(t.steps) - 1 for t in (ta, tb) for k in t.records)  # the last step
+    assert run(study_main, ["--configs", "B2", "--slope-path", "direct"], prog="study") == 2
+    assert "--slope-path direct needs --out" in capsys.readouterr().err
+
+
 def test_resume_plans_only_what_is_missing():
     grid = spec_grid(configs=["B2"])
     missing = {c for c in grid.cases() if c.gear == 1.25 and c.cond == Condition(1.5, 0.0)}

@@ -17,6 +17,7 @@ from exuchair.cli import Parser, UsageError, run
 from exuchair.fileio import check_output_dir, folder_lock
 from exuchair.presets import PRESETS
 from exuchair.size_limits import OCP_NODES, WORKER_PROCESSES
+from ocp.continuation import SLOPE_PATHS
 from ocp.study.grid import load_grid, spec_grid
 from ocp.study.run import CACHE_SIZE, DaskBackend, LocalBackend, run_study
 from ocp.study.store import Entries
@@ -47,6 +48,11 @@ def parser() -> Parser:
     ap.add_argument("--max-iter", type=int, metavar="N",
                     help="IPOPT iteration cap per continuation step (default: the OCP's 3000); a "
                     "capped study never reuses the cases of an uncapped one, nor the reverse")
+    ap.add_argument("--slope-path", choices=sorted(SLOPE_PATHS), default="paper",
+                    help="how slope cases are reached: 'paper' (Sec. 2.4, SPEC: from the level 0.5 m/s "
+                    "solution 1 deg at 0.1 m/s, up to 0.5 m/s, then 1 deg steps) or 'direct' (not the "
+                    "paper's: 1 deg steps at 0.5 m/s; measured to reach the same optima with a third "
+                    "of the iterations; needs --out)")
     ap.add_argument("--configs", help="comma-separated subset of the SPEC configurations (default grid only)")
     ap.add_argument("--versus", metavar="DIR", help="also compare with the study in DIR (e.g. the other "
                     "EMA variant): writes versus.md")
@@ -71,9 +77,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         raise UsageError(f"--max-iter must lie in [1, {MAX_ITER}], got {args.max_iter}")
     if args.grid and args.configs:
         raise UsageError("--configs applies to the default grid; list configurations in the grid file")
+    if args.slope_path != "paper" and not args.out:
+        raise UsageError(f"--slope-path {args.slope_path} needs --out (default folders: the paper's path)")
     configs = [c.strip() for c in args.configs.split(",")] if args.configs else None
-    grid = load_grid(args.grid, args.isometric, args.max_iter, args.preset) if args.grid \
-        else spec_grid(args.isometric, configs, args.max_iter, args.preset)
+    grid = load_grid(args.grid, args.isometric, args.max_iter, args.preset, args.slope_path) if args.grid \
+        else spec_grid(args.isometric, configs, args.max_iter, args.preset, args.slope_path)
     out = Path(args.out) if args.out else default_out(grid.isometric, args.preset)
     check_output_dir(out, "--out")
     if args.versus and not (Path(args.versus) / "index.json").is_file():

@@ -34,6 +34,7 @@ from exuchair.params import (
 )
 from exuchair.presets import PRESETS
 from exuchair.size_limits import OCP_NODES, check
+from ocp.continuation import SLOPE_PATHS
 from ocp.problem import POLISH_TOL, lever_range, lever_speed_range
 from ocp.study.paper import PAPER_GEARS, PAPER_LEVEL_SPEEDS, PAPER_SLOPES
 
@@ -100,18 +101,22 @@ class Grid:
     gears: tuple[float, ...]
     conditions: tuple[Condition, ...]
     isometric: bool = False
+    slope_path: str = "paper"  # ocp.continuation.SLOPE_PATHS: how a slope case is reached
 
     def cases(self) -> list[Case]:
         return [Case(c, g, cond) for c in self.specs for g in self.gears for cond in self.conditions]
 
 
-def _surface_key(params_json: str, ema: EMASurface, nodes: int | None, max_iter: int | None = None) -> str:
+def _surface_key(params_json: str, ema: EMASurface, nodes: int | None, max_iter: int | None = None,
+                 slope_path: str = "paper") -> str:
     h = hashlib.sha256(params_json.encode())
     for k in ("gamma", "gamma_dot", "tau_ago", "tau_ant"):
         h.update(np.ascontiguousarray(getattr(ema, k), dtype="<f8").tobytes())
     h.update(f"nodes={nodes}|scheme=hermite-simpson|polish_tol={POLISH_TOL:g}".encode())
     if max_iter is not None:  # a capped study may fail where the default converges: never mixed
         h.update(f"|max_iter={max_iter}".encode())
+    if slope_path != "paper":  # another path may reach another local optimum: never mixed
+        h.update(f"|slope_path={slope_path}".encode())
     return h.hexdigest()[:20]
 
 
@@ -122,7 +127,8 @@ def _number(value: Any, what: str) -> float:
 
 
 def make_spec(name: str, overrides: dict | None, ema_file: str | Path | None, nodes: int | None,
-              isometric: bool, max_iter: int | None = None, preset: str | None = None) -> ConfigSpec:
+              isometric: bool, max_iter: int | None = None, preset: str | None = None,
+              slope_path: str = "paper") -> ConfigSpec:
     """Validated configuration: parameters (a built-in preset's, if named, else the defaults'),
     EMA surface (the preset's shipped one), and the lever range they leave (Eq. 23)."""
     # an unknown name raises ParameterError, reported as one line
@@ -143,19 +149,25 @@ def make_spec(name: str, overrides: dict | None, ema_file: str | Path | None, no
         lever_speed_range(p, ema)
     except ValueError as exc:  # KinematicsError included
         raise UsageError(f"grid: {name}: {exc}") from None
-    key = _surface_key(ocp_json(p), ema, nodes, max_iter)  # the pitch model's values do not change a case
+    key = _surface_key(ocp_json(p), ema, nodes, max_iter, slope_path)  # the pitch values change no case
     return ConfigSpec(name, to_json(p), ema.to_arrays(), nodes, key, max_iter)
 
 
 def spec_grid(isometric: bool = False, configs: Sequence[str] | None = None,
-              max_iter: int | None = None, preset: str | None = None) -> Grid:
+              max_iter: int | None = None, preset: str | None = None, slope_path: str = "paper") -> Grid:
     """The SPEC grid, the paper's (Sec. 2.4): 7 configurations x 8 gears x 4 conditions = 224 cases,
     with a built-in parameter preset (and its shipped EMA surfaces) when ``preset`` names one."""
+    _check_slope_path(slope_path)
     names = list(configs or CONFIGURATIONS)
     conds = tuple(Condition(v, 0.0) for v in PAPER_LEVEL_SPEEDS)
     conds += tuple(Condition(v, s) for v, s in PAPER_SLOPES)
-    specs = {n: make_spec(n, None, None, None, isometric, max_iter, preset) for n in names}
-    return Grid(specs, PAPER_GEARS, conds, isometric)
+    specs = {n: make_spec(n, None, None, None, isometric, max_iter, preset, slope_path) for n in names}
+    return Grid(specs, PAPER_GEARS, conds, isometric, slope_path)
+
+
+def _check_slope_path(slope_path: str) -> None:
+    if slope_path not in SLOPE_PATHS:
+        raise UsageError(f"slope path must be one of {', '.join(SLOPE_PATHS)}, got {slope_path!r}")
 
 
 def _read(path: Path) -> dict:
@@ -250,7 +262,7 @@ def _model_options(data: dict, names: list[str]) -> tuple[int | None, dict, dict
 
 
 def load_grid(path: str | Path, isometric: bool = False, max_iter: int | None = None,
-              preset: str | None = None) -> Grid:
+              preset: str | None = None, slope_path: str = "paper") -> Grid:
     """Read and validate a TOML grid file completely (before any solve). Keys:
 
     configurations = ["A0", "B2"]            # names of paper Fig. 2
@@ -266,6 +278,7 @@ def load_grid(path: str | Path, isometric: bool = False, max_iter: int | None = 
     [ema]                                    # configuration -> EMA file; others: shipped surface
     B2 = "my_b2.npz"                         # relative to the grid file
     """
+    _check_slope_path(slope_path)
     path = Path(path)
     data = _read(path)
     names, gears = _names_and_gears(data)
@@ -276,5 +289,6 @@ def load_grid(path: str | Path, isometric: bool = False, max_iter: int | None = 
     specs = {}
     for n in names:
         f = ema_files.get(n)
-        specs[n] = make_spec(n, overrides, (path.parent / f) if f else None, nodes, iso, max_iter, named)
-    return Grid(specs, tuple(gears), tuple(conds), iso)
+        specs[n] = make_spec(n, overrides, (path.parent / f) if f else None, nodes, iso, max_iter, named,
+                             slope_path)
+    return Grid(specs, tuple(gears), tuple(conds), iso, slope_path)

@@ -143,6 +143,7 @@ def write_index(out: Path, grid: Grid, entries: Entries, meta: dict) -> None:
     doc = {"grid": {"configurations": list(grid.specs), "gears": list(grid.gears),
                     "conditions": [[c.speed, c.slope_deg] for c in grid.conditions],
                     "isometric": grid.isometric,
+                    **({"slope_path": grid.slope_path} if grid.slope_path != "paper" else {}),
                     "keys": {n: s.key for n, s in grid.specs.items()}},
            "run": meta, "cases": rows}
     atomic_write_text(out / "index.json", json.dumps(doc, indent=1) + "\n")
@@ -160,7 +161,8 @@ def load_grid_from_index(out: Path) -> Grid:
         g = json.loads((Path(out) / "index.json").read_text())["grid"]
         specs = {n: ConfigSpec(n, "", {}, None, g["keys"][n]) for n in g["configurations"]}
         conds = tuple(Condition(float(v), float(s)) for v, s in g["conditions"])
-        return Grid(specs, tuple(float(x) for x in g["gears"]), conds, bool(g.get("isometric", False)))
+        return Grid(specs, tuple(float(x) for x in g["gears"]), conds, bool(g.get("isometric", False)),
+                    str(g.get("slope_path", "paper")))
     except (OSError, ValueError, KeyError, TypeError) as exc:
         raise UsageError(f"{out}: no readable study index.json ({exc})") from None
 
