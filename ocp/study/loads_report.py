@@ -27,7 +27,7 @@ from exuchair.replay import replay
 from exuchair.shoulder_loads import shoulder_loads
 from ocp.study.figures import fig4_bars
 from ocp.study.grid import Case, Condition, Grid
-from ocp.study.paper import FIG3_CASE, layout, markdown_table
+from ocp.study.paper import FIG3_CASE, csv_table, layout, markdown_table
 from ocp.study.report import cell
 from ocp.study.store import Entries, load_result
 
@@ -87,9 +87,7 @@ def _write_tables(out: Path, grid: Grid, entries: Entries, loads: dict[Case, Cas
 
             header, rows = layout(grid.specs, grid.gears, text)
             stem = f"{key}_{cond.tag}"
-            buf = io.StringIO()
-            csv.writer(buf, lineterminator="\n").writerows([header, *rows])
-            atomic_write_text(out / "tables" / f"{stem}.csv", buf.getvalue())
+            atomic_write_text(out / "tables" / f"{stem}.csv", csv_table(header, rows))
             table = markdown_table(header, layout(grid.specs, grid.gears, bold)[1])
             lines = [f"### {label}, {cond.label}", "", "Bold: the row's lowest value.", ""] + table + [""]
             atomic_write_text(out / "tables" / f"{stem}.md", "\n".join(lines))

@@ -4,6 +4,8 @@ the cases of its figures. Plain data and look-ups, no I/O.
 
 from __future__ import annotations
 
+import csv
+import io
 from collections.abc import Callable, Iterable, Sequence
 from typing import Protocol
 
@@ -118,6 +120,13 @@ def layout(configs: Iterable[str], gears: Sequence[float],
     ratio) and one row per configuration, each cell ``text(config, gear)``."""
     header = ["Configuration"] + [f"ir={g:g}" for g in gears]
     return header, [[c] + [text(c, g) for g in gears] for c in configs]
+
+
+def csv_table(header: Sequence[str], rows: Iterable[Sequence[str]]) -> str:
+    """CSV text of a table in that layout (one line per row, ``\\n`` line ends)."""
+    buf = io.StringIO()
+    csv.writer(buf, lineterminator="\n").writerows([header, *rows])
+    return buf.getvalue()
 
 
 def markdown_table(header: Sequence[str], rows: Iterable[Sequence[str]]) -> list[str]:

@@ -10,8 +10,6 @@ adds the figures (``ocp.study.figures``).
 
 from __future__ import annotations
 
-import csv
-import io
 import json
 import math
 from functools import partial
@@ -30,6 +28,7 @@ from ocp.study.paper import (
     FIG_SPEED,
     PAPER_BEST_GEAR_B2,
     cond_key,
+    csv_table,
     layout,
     markdown_table,
     table_number,
@@ -55,12 +54,8 @@ def write_tables(out: Path, grid: Grid, entries: Entries) -> list[Path]:
             header, rows = layout(grid.specs, grid.gears, partial(_text, entries, cond, quantity, None))
             _, md_rows = layout(grid.specs, grid.gears, partial(_text, entries, cond, quantity, best))
             stem = f"{quantity}_{cond.tag}"
-            buf = io.StringIO()
-            w = csv.writer(buf, lineterminator="\n")
-            w.writerow(header)
-            w.writerows(rows)
             path = out / "tables" / f"{stem}.csv"
-            atomic_write_text(path, buf.getvalue())
+            atomic_write_text(path, csv_table(header, rows))
             written.append(path)
             num = table_number(quantity, cond)
             title = f"{label}, {cond.label}" + (f" (layout of paper {num})" if num else "")
