@@ -70,6 +70,7 @@ def authors_tables(repo: Path, configs=tuple(AUTHORS_CONFIG)) -> dict[str, Path]
 def write_grid(out: Path, tables: dict[str, Path]) -> Path:
     """The surfaces of all seven configurations and a study grid file using them."""
     lines = ['preset = "paper"', "[ema]"]
+    (out / "ema").mkdir(parents=True, exist_ok=True)  # --out is created if missing
     for config, mat in tables.items():
         published_surface(mat, config).save(out / "ema" / f"ema_{config}.npz")
         lines.append(f'{config} = "ema/ema_{config}.npz"')
