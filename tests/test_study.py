@@ -244,6 +244,19 @@ def test_reference_numbers(reference):
     assert all(float(r.extra["ipopt_tol"]) == 1e-11 for r in cases.values())  # each case polished
 
 
+def test_ocp_solve_stores_the_number_the_study_stores(tmp_path, reference):
+    """`python -m ocp.solve` for a case of the study (B2, 1.5, 0.3 m/s) writes, bit for bit, the
+    study's polished case: the same chain, the same polish, in another process."""
+    from ocp.solve import main as solve_main
+
+    out = tmp_path / "r.npz"
+    assert solve_main(["--config", "B2", "--gear", "1.5", "--speed", "0.3", "--quiet", "-o", str(out)]) == 0
+    mine = Result.load(out)
+    study = reference[1]["cases/B2/gear1.500_v0.300_slope0.00.npz"]
+    assert float(mine.extra["ipopt_tol"]) == float(study.extra["ipopt_tol"]) == 1e-11
+    _assert_same({"case": mine}, {"case": study})
+
+
 def test_the_index_written_from_the_run_equals_one_rebuilt_from_the_files(tmp_path, reference):
     out = reference[0]
     index = json.loads((out / "index.json").read_text())
