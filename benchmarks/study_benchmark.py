@@ -24,6 +24,8 @@ from pathlib import Path
 
 from machine import REPO, describe, median, run, table
 
+from ocp.continuation import SLOPE_PATHS
+
 RTOL = 1e-6
 MAX_RUNS = 20
 CONFIGS = ("A0", "B1", "B2", "B3", "C1", "C2", "C3")
@@ -76,7 +78,7 @@ def main() -> int:
     ap.add_argument("--workers", type=int, default=2, help="worker processes (default 2)")
     ap.add_argument("--source", type=Path, action="append", help="source tree(s) to time (default: this one)")
     ap.add_argument("--check", action="store_true", help="compare every run with results/study")
-    ap.add_argument("--slope-path", default="paper", choices=("paper", "direct"),
+    ap.add_argument("--slope-path", default="paper", choices=sorted(SLOPE_PATHS),
                     help="passed to ocp.study (default paper, the SPEC's)")
     args = ap.parse_args()
     if not 1 <= args.runs <= MAX_RUNS or args.workers < 1:

@@ -169,7 +169,7 @@ def plan(grid: Grid, todo: set[Case]) -> list[Task]:
                     base_tid = t.tid
             for c in sloped:
                 if Case(name, gear, c) in todo:
-                    steps = SLOPE_PATHS[grid.slope_path](c.speed, c.slope_deg)  # paper: Sec. 2.4 steps 1-3
+                    steps = SLOPE_PATHS[grid.slope_path](c.speed, c.slope_deg)  # default: Sec. 2.4 steps 1-3
                     chain_tasks.append(Task(len(tasks) + len(chain_tasks), spec, gear, steps,
                                             {len(steps) - 1: c}, base_tid, lead=c.speed / gear))
             tasks += chain_tasks
