@@ -89,14 +89,41 @@ def exchange(module: str, request: dict[str, np.ndarray], timeout: float | None 
             raise ChildError(0, prefix + str(exc)) from None
 
 
-PARENT_POLL_S = 0.2  # how often a worker looks for its parent [s]
+PARENT_POLL_S = 0.2  # how often a worker without a parent-death signal looks for its parent [s]
+_PR_SET_PDEATHSIG = 1  # Linux prctl(2) option: the signal this process gets when its parent ends
+
+
+def _kill_on_parent_death() -> bool:
+    """Have the Linux kernel SIGKILL this process when its parent ends; False where prctl(2) is
+    not there. Unlike a watching thread, this also ends a worker inside a native call that keeps
+    the GIL."""
+    if not sys.platform.startswith("linux"):
+        return False
+    import ctypes
+
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        return libc.prctl(_PR_SET_PDEATHSIG, int(signal.SIGKILL), 0, 0, 0) == 0
+    except (OSError, AttributeError):
+        return False
 
 
 def exit_with_parent() -> None:
     """Make this (worker) process end at once when its parent process ends, even by SIGKILL, and
-    leave Ctrl-C to the parent (SIGINT ignored here). Meant as a process-pool initializer."""
-    parent = os.getppid()
+    leave Ctrl-C to the parent (SIGINT ignored here). Meant as a process-pool initializer.
+
+    On Linux the kernel's signal is bound to the parent's thread that started this process: a
+    pool's workers start in the thread that submits to it, which must live as long as the pool
+    (every pool here is fed by its command's main thread)."""
+    import multiprocessing as mp
+
+    known = mp.parent_process()  # the parent that started us; os.getppid() is init if it has gone
+    parent = known.pid if known is not None else os.getppid()
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if _kill_on_parent_death():
+        if os.getppid() != parent:  # the parent ended before the signal was set
+            os._exit(1)
+        return
 
     def watch() -> None:
         while os.getppid() == parent:  # an orphan is re-parented (to init or a subreaper)

@@ -54,3 +54,67 @@ def test_a_terminated_pool_ends_its_workers_and_fails_its_tasks_without_a_thread
         assert all(f.cancelled() or isinstance(f.exception(), BrokenProcessPool) for f in futures)
         assert not [t for t in set(threading.enumerate()) - before if t.is_alive()]
     assert errors == []
+
+
+def _alive(pid: int) -> bool:
+    """Whether process ``pid`` runs (a zombie has ended; only its entry waits to be collected)."""
+    from pathlib import Path
+
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"
+    except OSError:
+        return False
+
+
+def _worker_left_by_a_killed_parent(tmp_path, start_delay: float, task: str, wait: float) -> bool:
+    """Start a parent process with a 1-worker ``worker_pool``, submit ``task`` (source of a
+    function ``task()`` in a module of its own), SIGKILL the parent ``wait`` s later, and say
+    whether the worker still runs 2 s after that. The worker imports the parent's script
+    (multiprocessing's spawn does), which first sleeps ``start_delay`` s."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    (tmp_path / "the_task.py").write_text(task)
+    (tmp_path / "parent.py").write_text(
+        f"import time\ntime.sleep({start_delay})  # also in the worker, before its initializer\n"
+        "from exuchair.child_process import worker_pool\n"
+        "from the_task import task\n"
+        "if __name__ == '__main__':\n"
+        "    pool = worker_pool(1)\n"
+        "    pool.submit(task)\n"
+        "    print(*pool._processes, flush=True)\n"
+        "    time.sleep(60)\n")
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(tmp_path), os.environ.get("PYTHONPATH", "")])}
+    parent = subprocess.Popen([sys.executable, str(tmp_path / "parent.py")], stdout=subprocess.PIPE,
+                              text=True, env=env, start_new_session=True)
+    try:
+        (worker,) = map(int, parent.stdout.readline().split())
+        time.sleep(wait)
+        os.kill(parent.pid, signal.SIGKILL)
+        parent.wait()
+        deadline = time.monotonic() + 2.0
+        while _alive(worker) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        return _alive(worker)
+    finally:
+        try:
+            os.killpg(parent.pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+
+
+def test_a_worker_whose_parent_is_killed_before_it_has_started_ends(tmp_path):
+    """Issue 16's CI: the study's main process killed while its workers were still importing
+    left them alive: the initializer then took init (the orphan's new parent) for the parent."""
+    assert not _worker_left_by_a_killed_parent(tmp_path, start_delay=1.5, task="def task():\n    pass\n",
+                                               wait=0.0)
+
+
+def test_a_worker_inside_a_long_native_call_ends_with_its_killed_parent(tmp_path):
+    """A watching thread cannot run while native code holds the GIL; the kernel's parent-death
+    signal can. The worker holds the GIL in libc's sleep(30) when its parent is killed."""
+    hold = "import ctypes\n\n\ndef task():\n    ctypes.PyDLL(None).sleep(30)  # keeps the GIL\n"
+    assert not _worker_left_by_a_killed_parent(tmp_path, start_delay=0.0, task=hold, wait=1.5)
