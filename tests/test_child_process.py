@@ -69,8 +69,8 @@ def _alive(pid: int) -> bool:
 def _worker_left_by_a_killed_parent(tmp_path, start_delay: float, task: str, wait: float) -> bool:
     """Start a parent process with a 1-worker ``worker_pool``, submit ``task`` (source of a
     function ``task()`` in a module of its own), SIGKILL the parent ``wait`` s later, and say
-    whether the worker still runs 2 s after that. The worker imports the parent's script
-    (multiprocessing's spawn does), which first sleeps ``start_delay`` s."""
+    whether the worker still runs ``start_delay`` + 5 s after that. The worker imports the
+    parent's script (multiprocessing's spawn does), which first sleeps ``start_delay`` s."""
     import os
     import signal
     import subprocess
@@ -95,7 +95,7 @@ def _worker_left_by_a_killed_parent(tmp_path, start_delay: float, task: str, wai
         time.sleep(wait)
         os.kill(parent.pid, signal.SIGKILL)
         parent.wait()
-        deadline = time.monotonic() + 2.0
+        deadline = time.monotonic() + start_delay + 5.0
         while _alive(worker) and time.monotonic() < deadline:
             time.sleep(0.05)
         return _alive(worker)
