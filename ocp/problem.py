@@ -116,12 +116,11 @@ class LeverOCP:
         self.nodes = n = int(nodes or params.bounds.nodes)
         if n < MIN_NODES:
             raise ValueError(f"need at least {MIN_NODES} collocation points per phase, got {n}")
-        self.dyn = dynamics(params)
         b = params.bounds
         self.limits = Limits(lever_range(params, ema), lever_speed_range(params, ema), b.durations(1),
                              b.durations(2))
-        self.f1, self.f2 = self._phase_functions()
-        self.transcription = Transcription(self.f1, self.f2, n, scheme, params.chair.wheel_radius)
+        # the phase dynamics are built on first use: a cached NLP build (ocp.nlp_cache) needs none
+        self.transcription = Transcription(self._phase_functions, n, scheme, params.chair.wheel_radius)
         self._solvers: dict[str, ca.Function] = {}
         self._compiled: BuiltNLP | None = None  # NLP + compiled derivatives, with the first solver
         self._ipopt_options = ipopt_options or {}
@@ -129,10 +128,20 @@ class LeverOCP:
         self.build_time_s = time.perf_counter() - t0
 
     # ------------------------------------------------------------------ construction
+    @property
+    def f1(self) -> ca.Function:
+        """Propulsion dynamics xdot = f1(x1, u, gear, phi) (Eq. 4 with Eqs. 10-13)."""
+        return self.transcription.f1
+
+    @property
+    def f2(self) -> ca.Function:
+        """Recovery dynamics xdot = f2(x2, u, gear, phi) (Eq. 5 with Eqs. 10-13)."""
+        return self.transcription.f2
+
     def _phase_functions(self) -> tuple[ca.Function, ca.Function]:
         """xdot = f(x, u, gear, phi) of propulsion (Eq. 4) and recovery (Eq. 5), with the EMA
         torques (Eqs. 10-11) and activation dynamics (Eqs. 12-13)."""
-        p, dyn, ema = self.params, self.dyn, self.ema
+        p, dyn, ema = self.params, dynamics(self.params), self.ema
         ta, td = p.activation.t_act, p.activation.t_deact
         u = ca.SX.sym("u", NU)
         gear, phi = ca.SX.sym("gear"), ca.SX.sym("phi")

@@ -182,12 +182,14 @@ PhaseDynamics = Callable[..., ca.SX]  # f(x, u, gear, phi) -> xdot, a CasADi Fun
 class Transcription:
     """The NLP of the two-phase OCP on ``nodes`` points per phase (layout and order: module doc).
 
-    ``f1``, ``f2``: phase dynamics xdot = f(x, u, gear, phi) of propulsion and recovery;
-    ``wheel_radius``: R_w [m], which with the gear couples the lever to the chair (Eq. 1).
+    ``phases``: makes the phase dynamics (f1, f2), xdot = f(x, u, gear, phi) of propulsion and
+    recovery, called on first use; ``wheel_radius``: R_w [m], which with the gear couples the
+    lever to the chair (Eq. 1).
     """
 
-    def __init__(self, f1: ca.Function, f2: ca.Function, nodes: int, scheme: str, wheel_radius: float):
-        self.f1, self.f2, self.nodes, self.scheme = f1, f2, nodes, scheme
+    def __init__(self, phases: Callable[[], tuple[ca.Function, ca.Function]], nodes: int, scheme: str,
+                 wheel_radius: float):
+        self._make_phases, self.nodes, self.scheme = phases, nodes, scheme
         self.wheel_radius = wheel_radius
         n = nodes
         L = self.layout = Layout()
@@ -201,6 +203,20 @@ class Transcription:
         self.p = ca.SX.sym("P", 2)  # [mean speed v, slope phi]
 
     # The symbolic NLP is built on first use: a cached build (ocp.nlp_cache) never needs it.
+    @cached_property
+    def _phases(self) -> tuple[ca.Function, ca.Function]:
+        return self._make_phases()
+
+    @property
+    def f1(self) -> ca.Function:
+        """Propulsion dynamics."""
+        return self._phases[0]
+
+    @property
+    def f2(self) -> ca.Function:
+        """Recovery dynamics."""
+        return self._phases[1]
+
     @cached_property
     def constraints(self) -> Constraints:
         """The constraint blocks (module doc)."""

@@ -40,15 +40,17 @@ def _chain(ocp: LeverOCP) -> list:
     return out
 
 
-def test_loaded_build_solves_bit_for_bit(cache):
+def test_loaded_build_solves_bit_for_bit(cache, monkeypatch):
     p, ema = configuration("B2"), shipped_surface("B2")
     fresh = LeverOCP(p, ema)
     first = _chain(fresh)
     files = list(cache.glob("nlp_*.casadi"))
     assert len(files) == 1 and files[0].read_bytes().startswith(MAGIC)
+    # a loaded build needs neither the phase dynamics (0.11 s, measured) nor the symbolic NLP
+    monkeypatch.setattr(LeverOCP, "_phase_functions", lambda self: pytest.fail("phase dynamics built"))
     loaded = LeverOCP(p.with_gear(2.0), ema)  # another default gear: the same NLP, loaded
     assert _chain(loaded) == first
-    assert "constraints" not in vars(loaded.transcription)  # the symbolic NLP was never built
+    assert "constraints" not in vars(loaded.transcription)
 
 
 def test_key_follows_what_the_nlp_is_built_from():

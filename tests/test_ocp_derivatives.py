@@ -34,7 +34,7 @@ class Reversed(Transcription):
 
 def test_derivatives_find_the_defects_by_name():
     ocp = LeverOCP(configuration("B2"), shipped_surface("B2"), nodes=11)
-    tr = Reversed(ocp.f1, ocp.f2, ocp.nodes, ocp.scheme, ocp.params.chair.wheel_radius)
+    tr = Reversed(lambda: (ocp.f1, ocp.f2), ocp.nodes, ocp.scheme, ocp.params.chair.wheel_radius)
     assert list(tr.constraints.exprs)[-1] == "defects_propulsion"
     _check_against_casadi(tr, ocp.limits, 1.75, 1.0, 2.0)
 
