@@ -11,6 +11,7 @@ import importlib.util
 import signal
 import subprocess
 import sys
+import time
 from collections.abc import Callable, Iterator
 from dataclasses import replace
 from pathlib import Path
@@ -43,6 +44,24 @@ def sigint_as_in_a_terminal() -> None:
     foreground job has it (a runner started in the background passes SIGINT ignored, and an
     ignored SIGINT is inherited through exec, so Python would never see the signal)."""
     signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
+def alive(pid: int) -> bool:
+    """Whether process ``pid`` runs (from /proc; a zombie has ended, only its entry waits to be
+    collected)."""
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except OSError:
+        return False
+    return state != "Z"
+
+
+def gone_within(pids: set[int], seconds: float) -> set[int]:
+    """The processes of ``pids`` still running after waiting up to ``seconds`` for them to end."""
+    deadline = time.monotonic() + seconds
+    while (left := {p for p in pids if alive(p)}) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    return left
 
 
 @pytest.fixture

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import pytest
+from conftest import gone_within
 
 from exuchair.child_process import ChildError, run_module
 
@@ -56,16 +57,6 @@ def test_a_terminated_pool_ends_its_workers_and_fails_its_tasks_without_a_thread
     assert errors == []
 
 
-def _alive(pid: int) -> bool:
-    """Whether process ``pid`` runs (a zombie has ended; only its entry waits to be collected)."""
-    from pathlib import Path
-
-    try:
-        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"
-    except OSError:
-        return False
-
-
 def _worker_left_by_a_killed_parent(tmp_path, start_delay: float, task: str, wait: float) -> bool:
     """Start a parent process with a 1-worker ``worker_pool``, submit ``task`` (source of a
     function ``task()`` in a module of its own), SIGKILL the parent ``wait`` s later, and say
@@ -95,10 +86,7 @@ def _worker_left_by_a_killed_parent(tmp_path, start_delay: float, task: str, wai
         time.sleep(wait)
         os.kill(parent.pid, signal.SIGKILL)
         parent.wait()
-        deadline = time.monotonic() + start_delay + 5.0
-        while _alive(worker) and time.monotonic() < deadline:
-            time.sleep(0.05)
-        return _alive(worker)
+        return bool(gone_within({worker}, start_delay + 5.0))
     finally:
         try:
             os.killpg(parent.pid, signal.SIGKILL)

@@ -13,7 +13,7 @@ from contextlib import contextmanager
 from pathlib import Path
 
 import pytest
-from conftest import sigint_as_in_a_terminal
+from conftest import gone_within, sigint_as_in_a_terminal
 
 from exuchair.cli import run
 from ocp.study.__main__ import main as study_main
@@ -48,14 +48,6 @@ def _descendants(pid: int) -> set[int]:
     return found
 
 
-def _alive(pid: int) -> bool:
-    try:
-        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
-    except OSError:
-        return False
-    return state != "Z"  # a zombie has ended; only its entry waits to be collected
-
-
 @contextmanager
 def _running_study(tmp_path: Path, out: Path, workers: int = 2):
     """A study of the small grid in its own session, once its workers run: (process, family);
@@ -79,13 +71,6 @@ def _running_study(tmp_path: Path, out: Path, workers: int = 2):
         proc.wait()
 
 
-def _gone_within(pids: set[int], seconds: float) -> set[int]:
-    deadline = time.monotonic() + seconds
-    while (left := {p for p in pids if _alive(p)}) and time.monotonic() < deadline:
-        time.sleep(0.05)
-    return left
-
-
 def test_sigkill_of_the_main_process_leaves_no_process_and_the_lock_refuses(tmp_path):
     """Issue 12: after a SIGKILL of only the study's main process, 2 pool workers and the resource
     tracker lived on, blocked, 85 MB each; two studies on the same --out each solved every case."""
@@ -99,7 +84,7 @@ def test_sigkill_of_the_main_process_leaves_no_process_and_the_lock_refuses(tmp_
         assert f"--out {out}: in use by another run (process {proc.pid})" in lines[0]
         os.kill(proc.pid, signal.SIGKILL)  # only the main process
         proc.wait()
-        assert _gone_within(family, 5.0) == set()
+        assert gone_within(family, 5.0) == set()
 
 
 def test_ctrl_c_ends_the_study_and_its_workers(tmp_path):
@@ -109,7 +94,7 @@ def test_ctrl_c_ends_the_study_and_its_workers(tmp_path):
         err = proc.stderr.read().decode()
         assert code == 130 and err.strip().splitlines()[-1] == "python -m ocp.study: interrupted", err
         assert "Traceback" not in err
-        assert _gone_within(family, 5.0) == set()
+        assert gone_within(family, 5.0) == set()
 
 
 def test_figures_of_a_study_without_converged_cases_warn_nothing(tmp_path):
