@@ -51,6 +51,19 @@ TOL = 1e-6  # IPOPT tol and constr_viol_tol of every continuation step
 # J differ by up to 9.6e-4 (median 1.3e-5); polished to 1e-10 by up to 2.9e-6, to 1e-11 by up to
 # 1.5e-7 (t1, t2 by 3.4e-7), in a median of 6 and at most 11 iterations.
 POLISH_TOL = 1e-11
+CONVERGED = "Solve_Succeeded"  # IPOPT's status of a solve that met its tol
+# IPOPT options of a warm-started step and of the polish (LeverOCP.solver). The start sits 1e-9
+# inside its bounds with mu_init 1e-6: with the adaptive barrier update a 0.1 m/s step takes a
+# median of 5 iterations, against 8 with the monotone one (benchmarks/ocp_benchmark.py). The
+# affine (Mehrotra-type) corrector, also taken where the step meets negative curvature, cut the
+# study's IPOPT iterations 20046 -> 16870 and its CPU time 144 -> 118 s (AMD EPYC, medians of 3)
+# with the same NA cases and cells (three flat cells of the isometric and paper-preset studies
+# moved to other local optima; README, "Performance"). For cold starts it costs iterations, so
+# they keep IPOPT's default.
+WARM_START = {"ipopt.warm_start_init_point": "yes", "ipopt.mu_init": 1e-6,
+              "ipopt.warm_start_bound_push": 1e-9, "ipopt.warm_start_mult_bound_push": 1e-9,
+              "ipopt.warm_start_slack_bound_push": 1e-9,
+              "ipopt.corrector_type": "affine", "ipopt.skip_corr_if_neg_curv": "no"}
 
 
 @dataclass
@@ -171,11 +184,10 @@ class LeverOCP:
         """IPOPT solver (exact Hessian, tol TOL); a warm variant takes multipliers too, and the
         ``polish`` variant is the warm one stopping at POLISH_TOL.
 
-        Warm-start settings were chosen by measurement (benchmarks/ocp_benchmark.py): with the
-        adaptive barrier update and mu_init = 1e-6 a 0.1 m/s continuation step takes a median of
-        5 iterations, against 8 with the monotone update. The ``fallback`` cold solver uses the
-        monotone update; ``solve`` retries a failed cold start with it (measured: the isometric
-        B1 surface at gear 2.0 fails with the adaptive update at 0.1 m/s, converges with it).
+        Warm and polish solvers take WARM_START (measured, see there). The ``fallback`` cold
+        solver uses the monotone update; ``solve`` retries a failed cold start with it (measured:
+        the isometric B1 surface at gear 2.0 fails with the adaptive update at 0.1 m/s, converges
+        with it).
         """
         key = "polish" if polish else "warm" if warm else ("cold_monotone" if fallback else "cold")
         if key not in self._solvers:
@@ -184,9 +196,7 @@ class LeverOCP:
                     "ipopt.mu_strategy": "monotone" if fallback else "adaptive",
                     "iteration_callback": self._watch}  # stops on Ctrl-C or a cycle (ocp.iteration_callback)
             if warm or polish:
-                opts.update({"ipopt.warm_start_init_point": "yes", "ipopt.mu_init": 1e-6,
-                             "ipopt.warm_start_bound_push": 1e-9, "ipopt.warm_start_mult_bound_push": 1e-9,
-                             "ipopt.warm_start_slack_bound_push": 1e-9})
+                opts.update(WARM_START)
             opts.update(self._ipopt_options)
             if polish:
                 opts.update({"ipopt.tol": POLISH_TOL, "ipopt.constr_viol_tol": POLISH_TOL})
@@ -258,8 +268,10 @@ class LeverOCP:
     def polish(self, sol: Solution, gear: float | str) -> Solution:
         """``sol`` solved again from itself to POLISH_TOL: what a reported case stores, the same
         to ~1e-7 whichever path of continuation steps reached it. Iterations and time include
-        ``sol``'s; where the polish does not converge, ``sol``'s point (its ``tol`` stays TOL)."""
+        ``sol``'s; where the polish does not converge, ``sol``'s point (its ``tol`` stays TOL).
+        IPOPT's Solved_To_Acceptable_Level counts as success but meets only acceptable_tol, not
+        POLISH_TOL, so it keeps ``sol`` too."""
         p = self.solve(sol.speed, sol.slope_deg, gear, sol, polish=True)
         spent = {"iterations": sol.iterations + p.iterations,
                  "solve_time_s": sol.solve_time_s + p.solve_time_s}
-        return replace(p if p.success else sol, **spent)
+        return replace(p if p.status == CONVERGED else sol, **spent)

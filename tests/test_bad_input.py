@@ -45,6 +45,7 @@ COMMANDS = {
     "loadspass": ("ocp.study.loads", "python -m ocp.study.loads"),
     "factors": (str(ROOT / "benchmarks" / "paper_factors.py"), "python benchmarks/paper_factors.py"),
     "published": (str(ROOT / "benchmarks" / "published_tables.py"), "python benchmarks/published_tables.py"),
+    "warm": (str(ROOT / "benchmarks" / "warm_options.py"), "python benchmarks/warm_options.py"),
 }
 SOLVE = ["--config", "B2", "--gear", "1.75", "--speed", "1.0"]
 
@@ -127,6 +128,11 @@ CASES: list[tuple[str, list[str], str]] = [
     ("bench", ["--nodes", "100000"], "--nodes 100000 is too large"),
     ("bench", ["--repeat", "0"], "--repeat must lie in"),
     ("bench", ["--config", "Z9"], "unknown configuration"),
+    ("warm", ["--speed", "5"], "--speed must lie in [0.1, 1.5] m/s"),
+    ("warm", ["--options", "[1]"], "--options must be a JSON object of 'ipopt.*' options"),
+    ("warm", ["--options", "{{\"ipopt.tol\": "], "--options must be a JSON object, got"),  # {{: str.format
+    ("warm", ["--options", "{{\"ipopt.tol\": true}}"], "--options values must be strings or numbers"),
+    ("warm", ["--config", "Z9"], "--config must be one of"),
     ("causes", ["-o", "{dir}"], "-o {dir}: is a folder"),
     ("causes", ["-o", "{missing}/c.md"], "does not exist"),
     ("memory", ["-o", "{missing}/m.md"], "does not exist"),

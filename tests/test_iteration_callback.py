@@ -1,12 +1,14 @@
 """The iteration callback's cycle rule (ocp.iteration_callback): what it stops and what it leaves.
 
 On synthetic iterates the rule counts exactly; on the real OCP it stops the one solve of the
-default study that cycles (C3, i_r 0.5, 1.0 m/s) long before IPOPT's limit, and, with the rule
+default study that cycled (C3, i_r 0.5, 1.0 m/s) long before IPOPT's limit, and, with the rule
 off, IPOPT makes no progress in the iterations the rule saves (``-m slow``).
 
-Whether that solve cycles depends on round-off, so on the machine it runs on: on the
-Intel Xeon of the committed study it cycles (stopped after 367 iterations); on an AMD EPYC
-IPOPT declares it locally infeasible itself, after 270. Either way the case fails early.
+Whether that solve cycles depends on round-off and on the warm-start options. The tests solve it
+as the study did before its warm steps took IPOPT's affine corrector (ocp.problem.WARM_START):
+then on the Intel Xeon it cycles (stopped after 367 iterations); on an AMD EPYC IPOPT declares
+it locally infeasible itself, after 270 (with the corrector there: after 253). Either way the
+case fails early.
 """
 
 from __future__ import annotations
@@ -65,10 +67,15 @@ def test_ctrl_c_stops_at_once(monkeypatch):
     assert _feed(IterationWatch(N), [np.zeros(N)]) == [1]
 
 
+# The warm steps as the study solved them when C3's solve cycled (module doc).
+WITHOUT_CORRECTOR = {"ipopt.corrector_type": "none", "ipopt.skip_corr_if_neg_curv": "yes"}
+
+
 def _c3_at_gear_half() -> tuple[LeverOCP, Solution]:
-    """C3's OCP and its converged i_r 0.5 chain up to 0.9 m/s (the step before the cycling one)."""
+    """C3's OCP without the corrector and its converged i_r 0.5 chain up to 0.9 m/s (the step
+    before the cycling one)."""
     spec = spec_grid(configs=["C3"]).specs["C3"]
-    ocp = LeverOCP(spec.params(), spec.surface(), spec.nodes)
+    ocp = LeverOCP(spec.params(), spec.surface(), spec.nodes, ipopt_options=WITHOUT_CORRECTOR)
     sol = None
     for step in level_steps(0.9):
         sol = ocp.solve(step.speed, 0.0, 0.5, sol)
@@ -92,7 +99,7 @@ def test_without_the_rule_ipopt_makes_no_progress_in_the_saved_iterations(monkey
         pytest.skip(f"this machine's round-off: the solve does not cycle ({stopped.status}; module doc)")
     monkeypatch.setattr(ic, "CYCLE_REPEATS", 10**9)
     limit = {"ipopt.max_iter": stopped.iterations + 500}
-    free = LeverOCP(ocp.params, ocp.ema, ocp.nodes, ipopt_options=limit)
+    free = LeverOCP(ocp.params, ocp.ema, ocp.nodes, ipopt_options={**WITHOUT_CORRECTOR, **limit})
     go_on = free.solve(1.0, 0.0, 0.5, before)
     assert go_on.status == "Maximum_Iterations_Exceeded"
     assert abs(go_on.objective - stopped.objective) < 1e-9 * abs(stopped.objective)

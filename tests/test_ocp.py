@@ -215,6 +215,23 @@ def test_a_polished_case_is_the_same_whichever_path_reached_it():
         ocp.solve(1.0, 0.0, gear, polish=True)
 
 
+def test_the_warm_steps_corrector_reaches_the_same_polished_optimum():
+    """ocp.problem.WARM_START: the same chain (B2, gear 1.5, to 1.0 m/s) with and without IPOPT's
+    affine corrector in the warm steps ends, polished, in the same optimum to 1e-6."""
+    from ocp.problem import POLISH_TOL
+
+    p, ema, gear = configuration("B2"), shipped_surface("B2"), 1.5
+    polished = []
+    for options in ({}, {"ipopt.corrector_type": "none", "ipopt.skip_corr_if_neg_curv": "yes"}):
+        ocp = LeverOCP(p, ema, ipopt_options=options)
+        *_, (_, sol) = run_chain(ocp, chain(1.0, 0.0), gear)
+        polished.append(ocp.polish(sol, gear))
+    assert all(s.tol == POLISH_TOL for s in polished)
+    for k in ("objective", "T1", "T2"):
+        a, b = (getattr(s, k) for s in polished)
+        assert abs(b / a - 1) < 1e-6, k
+
+
 def test_a_polish_that_does_not_converge_keeps_the_step(solved):
     """A polish stopped by IPOPT's iteration cap returns the step's own point at TOL, with the
     polish's iteration counted: nothing unconverged is passed off as polished."""
@@ -224,3 +241,17 @@ def test_a_polish_that_does_not_converge_keeps_the_step(solved):
     assert kept.tol == TOL and kept.success and kept.status == sol.status
     np.testing.assert_array_equal(kept.w, sol.w)
     assert kept.objective == sol.objective and kept.iterations == sol.iterations + 1
+
+
+def test_a_polish_stopped_at_the_acceptable_level_keeps_the_step(solved):
+    """IPOPT reports success for Solved_To_Acceptable_Level (here forced: acceptable_tol 1e-3
+    after one iterate), which has not met POLISH_TOL: the step's point is kept at TOL."""
+    ocp, sol, _ = solved
+    loose = LeverOCP(ocp.params, ocp.ema, nodes=ocp.nodes,
+                     ipopt_options={"ipopt.acceptable_iter": 1, "ipopt.acceptable_tol": 1e-3})
+    stopped = loose.solve(sol.speed, sol.slope_deg, GEAR, sol, polish=True)
+    assert stopped.success and stopped.status == "Solved_To_Acceptable_Level"
+    kept = loose.polish(sol, GEAR)
+    assert kept.tol == TOL and kept.status == sol.status
+    np.testing.assert_array_equal(kept.w, sol.w)
+    assert kept.iterations == sol.iterations + stopped.iterations
