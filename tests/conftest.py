@@ -28,6 +28,9 @@ ALL_CONFIGS: tuple[str, ...] = tuple(CONFIGURATIONS)
 # skipped, without importing it, where the extra is not installed.
 needs_opensim = pytest.mark.skipif(importlib.util.find_spec("opensim") is None,
                                    reason="the opensim extra is not installed")
+# IPOPT options that undo ocp.problem.WARM_START's affine corrector: the warm steps as the study
+# solved them before it (tests of the corrector and of the cycle it ended).
+WITHOUT_CORRECTOR = {"ipopt.corrector_type": "none", "ipopt.skip_corr_if_neg_curv": "yes"}
 
 
 def loaded_by(modules: str, among: tuple[str, ...]) -> set[str]:

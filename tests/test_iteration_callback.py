@@ -16,6 +16,7 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 import pytest
+from conftest import WITHOUT_CORRECTOR
 
 import ocp.iteration_callback as ic
 from exuchair import interrupt
@@ -65,10 +66,6 @@ def test_progress_or_a_period_longer_than_the_window_never_stops():
 def test_ctrl_c_stops_at_once(monkeypatch):
     monkeypatch.setattr(interrupt, "requested", lambda: True)
     assert _feed(IterationWatch(N), [np.zeros(N)]) == [1]
-
-
-# The warm steps as the study solved them when C3's solve cycled (module doc).
-WITHOUT_CORRECTOR = {"ipopt.corrector_type": "none", "ipopt.skip_corr_if_neg_curv": "yes"}
 
 
 def _c3_at_gear_half() -> tuple[LeverOCP, Solution]:

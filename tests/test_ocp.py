@@ -13,6 +13,7 @@ import math
 
 import numpy as np
 import pytest
+from conftest import WITHOUT_CORRECTOR
 from scipy.integrate import solve_ivp
 
 from exuchair.ema import shipped_surface
@@ -222,7 +223,7 @@ def test_the_warm_steps_corrector_reaches_the_same_polished_optimum():
 
     p, ema, gear = configuration("B2"), shipped_surface("B2"), 1.5
     polished = []
-    for options in ({}, {"ipopt.corrector_type": "none", "ipopt.skip_corr_if_neg_curv": "yes"}):
+    for options in ({}, WITHOUT_CORRECTOR):
         ocp = LeverOCP(p, ema, ipopt_options=options)
         *_, (_, sol) = run_chain(ocp, chain(1.0, 0.0), gear)
         polished.append(ocp.polish(sol, gear))
