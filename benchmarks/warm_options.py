@@ -2,13 +2,14 @@
 
     python benchmarks/warm_options.py [--config B2] [--speed 1.0] [--options JSON ...]
 
-For each options set (a JSON object of IPOPT options, e.g. '{"ipopt.corrector_type": "none"}'
-for the warm steps without the affine corrector; '{}' is ocp.problem.WARM_START as it is), solves
-the paper's level chain to ``--speed`` at each of the study's eight gears: the cold start at
-0.1 m/s with the default solver, every later step and the polish with the options added to the
-warm solver. Prints each gear's iterations per step, the total and the wall time, and each
-polished objective's largest relative difference from the first options set's (a chain that
-fails counts its iterations up to the failure). The README's "Performance" quotes its output.
+For each options set (a JSON object of IPOPT options, e.g. '{"ipopt.corrector_type": "none"}' for
+the warm steps without the affine corrector; '{}' is ocp.problem.WARM_START as it is), solves the
+paper's level chain to ``--speed`` at each of the study's eight gears: the cold start at 0.1 m/s
+with the default solver, every later step (started as the study starts it,
+``ocp.continuation.warm_start``) and the polish with the options added to the warm solver. Prints
+each gear's iterations per step, the total and the wall time, and each polished objective's largest
+relative difference from the first options set's (a chain that fails counts its iterations up to
+the failure). The README's "Performance" quotes its output.
 Not a test: iterations depend on the CPU's round-off, times on the machine and its load.
 """
 
@@ -22,7 +23,7 @@ from exuchair.cli import Parser, UsageError, run
 from exuchair.ema import shipped_surface
 from exuchair.params import CONFIGURATIONS, configuration
 from exuchair.size_limits import REPEATS
-from ocp.continuation import level_steps
+from ocp.continuation import level_steps, warm_start
 from ocp.problem import LeverOCP
 from ocp.study.paper import PAPER_GEARS
 
@@ -51,7 +52,10 @@ def chains(config: str, speed: float, options: dict) -> tuple[dict[float, list],
     for gear in PAPER_GEARS:
         sol, its[gear] = None, []
         for step in level_steps(speed):
-            new = (warm if sol is not None else cold).solve(step.speed, 0.0, gear, sol)
+            if sol is None:
+                new = cold.solve(step.speed, 0.0, gear)
+            else:
+                new = warm.solve(step.speed, 0.0, gear, warm_start(warm, sol, step))
             its[gear].append(new.iterations)
             if not new.success:
                 its[gear].append(new.status)

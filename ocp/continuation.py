@@ -5,6 +5,12 @@ Slope: from the level 0.5 m/s solution, 1 deg at 0.1 m/s, up to 0.5 m/s in 0.1 m
 1 deg steps to the target slope. A step that does not converge stops its chain and is reported
 with IPOPT's status; it never becomes a result.
 
+A step that at least doubles the speed (0.1 -> 0.2 m/s, on level ground and on the slope) starts
+from the previous solution's cycle run that much faster (``time_scaled``): at 0.1 m/s the stroke
+is slow, T1 up to its 3 s bound, and the plain warm start took 13-51 IPOPT iterations for that
+step (B2), the scaled one 10-25 (README, "Performance"). Smaller steps keep the plain warm start:
+scaled, B2's failing chains took up to 937 iterations in one step.
+
 ``direct_slope_steps`` is a shorter slope path, not the paper's (a study's ``--slope-path
 direct``): from the level 0.5 m/s solution 1 deg steps at 0.5 m/s, then 0.1 m/s steps to the
 target speed. Measured on the 56 slope cases of the study: the same polished optimum to 2.6e-8
@@ -15,7 +21,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Iterator
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -25,6 +31,8 @@ from ocp.problem import LeverOCP, Solution
 SPEED_STEP = 0.1  # m/s
 SLOPE_STEP = 1.0  # deg
 SLOPE_CHAIN_SPEED = 0.5  # m/s, speed at which the slope is raised
+SCALED_START_RATIO = 2.0  # a step to at least this multiple of the speed starts time-scaled (measured)
+VELOCITY_ROWS = {"X1": (1,), "Xm1": (1,), "X2": (1, 3), "Xm2": (1, 3)}  # gamma_dot; x_dot in recovery
 
 
 @dataclass(frozen=True)
@@ -92,16 +100,45 @@ def chain(speed: float, slope_deg: float) -> list[Step]:
     return level_steps(SLOPE_CHAIN_SPEED) + slope_steps(speed, slope_deg)
 
 
+def time_scaled(ocp: LeverOCP, sol: Solution, speed: float) -> Solution:
+    """``sol``'s cycle run ``s = speed / sol.speed`` times faster, a warm start at ``speed`` [m/s]:
+    phase durations / s, lever and chair velocities * s (so Eq. 24 holds), the multipliers of the
+    duration bounds dropped (the scaled durations leave those bounds)."""
+    s = speed / sol.speed
+    layout = ocp.transcription.layout
+    w, lam_x = sol.w.copy(), sol.lam_x.copy()
+    for name, rows in VELOCITY_ROWS.items():
+        if name in layout:
+            block = layout.get(w, name).copy()
+            block[list(rows)] *= s
+            layout.put(w, name, block)
+    for name in ("T1", "T2"):
+        layout.put(w, name, layout.get(w, name) / s)
+        lam_x[layout.start(name)] = 0.0
+    return replace(sol, X1=layout.get(w, "X1"), X2=layout.get(w, "X2"), T1=sol.T1 / s, T2=sol.T2 / s,
+                   speed=speed, w=w, lam_x=lam_x)
+
+
+def warm_start(ocp: LeverOCP, previous: Solution, step: Step) -> Solution:
+    """The start of ``step`` from the previous converged solution: time-scaled where the step at
+    least doubles the speed (module doc), else the solution itself."""
+    if step.speed >= SCALED_START_RATIO * previous.speed - 1e-9:
+        return time_scaled(ocp, previous, step.speed)
+    return previous
+
+
 def run_chain(ocp: LeverOCP, steps: list[Step], gear: float | str,
               on_step: Callable[[Step, Solution], None] | None = None,
               start: Solution | None = None) -> Iterator[tuple[Step, Solution]]:
-    """Solve ``steps`` in order, each warm-started from the previous converged solution.
+    """Solve ``steps`` in order, each warm-started from the previous converged solution
+    (``warm_start``).
 
     Yields (step, solution) for converged steps; raises ContinuationError at the first failure.
     """
     previous = start
     for step in steps:
-        sol = ocp.solve(step.speed, step.slope_deg, gear, previous)
+        sol = ocp.solve(step.speed, step.slope_deg, gear,
+                        None if previous is None else warm_start(ocp, previous, step))
         if on_step is not None:
             on_step(step, sol)
         if not sol.success:

@@ -59,11 +59,16 @@ CONVERGED = "Solve_Succeeded"  # IPOPT's status of a solve that met its tol
 # study's IPOPT iterations 20046 -> 16870 and its CPU time 144 -> 118 s (AMD EPYC, medians of 3)
 # with the same NA cases and cells (three flat cells of the isometric and paper-preset studies
 # moved to other local optima; README, "Performance"). For cold starts it costs iterations, so
-# they keep IPOPT's default.
+# they keep IPOPT's default. IPOPT's heuristics for a problem expected infeasible (the restoration
+# phase entered sooner and left later, until the constraint violation falls below 1e-3) shortened
+# the chains that end infeasible: with ocp.continuation's time-scaled starts the study took 15948
+# instead of 17401 iterations, its failing chains 1906 instead of 2689, with the same NA cases and
+# cells (README, "Performance").
 WARM_START = {"ipopt.warm_start_init_point": "yes", "ipopt.mu_init": 1e-6,
               "ipopt.warm_start_bound_push": 1e-9, "ipopt.warm_start_mult_bound_push": 1e-9,
               "ipopt.warm_start_slack_bound_push": 1e-9,
-              "ipopt.corrector_type": "affine", "ipopt.skip_corr_if_neg_curv": "no"}
+              "ipopt.corrector_type": "affine", "ipopt.skip_corr_if_neg_curv": "no",
+              "ipopt.expect_infeasible_problem": "yes"}
 
 
 @dataclass

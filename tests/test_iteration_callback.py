@@ -4,11 +4,12 @@ On synthetic iterates the rule counts exactly; on the real OCP it stops the one 
 default study that cycled (C3, i_r 0.5, 1.0 m/s) long before IPOPT's limit, and, with the rule
 off, IPOPT makes no progress in the iterations the rule saves (``-m slow``).
 
-Whether that solve cycles depends on round-off and on the warm-start options. The tests solve it
-as the study did before its warm steps took IPOPT's affine corrector (ocp.problem.WARM_START):
-then on the Intel Xeon it cycles (stopped after 367 iterations); on an AMD EPYC IPOPT declares
-it locally infeasible itself, after 270 (with the corrector there: after 253). Either way the
-case fails early.
+Whether that solve cycles depends on round-off and on the warm starts. The tests solve it as the
+study did before its warm steps took IPOPT's affine corrector and its heuristics for infeasible
+problems (ocp.problem.WARM_START), every step started from the previous solution itself (no time-
+scaled start, ocp.continuation.warm_start): then on the Intel Xeon it cycles (stopped after 367
+iterations); on an AMD EPYC IPOPT declares it locally infeasible itself, after 270 (with the
+corrector there: after 253). Either way the case fails early.
 """
 
 from __future__ import annotations
@@ -16,7 +17,7 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 import pytest
-from conftest import WITHOUT_CORRECTOR
+from conftest import BEFORE_THE_CORRECTOR
 
 import ocp.iteration_callback as ic
 from exuchair import interrupt
@@ -69,10 +70,10 @@ def test_ctrl_c_stops_at_once(monkeypatch):
 
 
 def _c3_at_gear_half() -> tuple[LeverOCP, Solution]:
-    """C3's OCP without the corrector and its converged i_r 0.5 chain up to 0.9 m/s (the step
-    before the cycling one)."""
+    """C3's OCP with the warm steps as before the corrector and its converged i_r 0.5 chain up to
+    0.9 m/s (the step before the cycling one)."""
     spec = spec_grid(configs=["C3"]).specs["C3"]
-    ocp = LeverOCP(spec.params(), spec.surface(), spec.nodes, ipopt_options=WITHOUT_CORRECTOR)
+    ocp = LeverOCP(spec.params(), spec.surface(), spec.nodes, ipopt_options=BEFORE_THE_CORRECTOR)
     sol = None
     for step in level_steps(0.9):
         sol = ocp.solve(step.speed, 0.0, 0.5, sol)
@@ -96,7 +97,7 @@ def test_without_the_rule_ipopt_makes_no_progress_in_the_saved_iterations(monkey
         pytest.skip(f"this machine's round-off: the solve does not cycle ({stopped.status}; module doc)")
     monkeypatch.setattr(ic, "CYCLE_REPEATS", 10**9)
     limit = {"ipopt.max_iter": stopped.iterations + 500}
-    free = LeverOCP(ocp.params, ocp.ema, ocp.nodes, ipopt_options={**WITHOUT_CORRECTOR, **limit})
+    free = LeverOCP(ocp.params, ocp.ema, ocp.nodes, ipopt_options={**BEFORE_THE_CORRECTOR, **limit})
     go_on = free.solve(1.0, 0.0, 0.5, before)
     assert go_on.status == "Maximum_Iterations_Exceeded"
     assert abs(go_on.objective - stopped.objective) < 1e-9 * abs(stopped.objective)

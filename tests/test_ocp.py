@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 
+import casadi as ca
 import numpy as np
 import pytest
 from conftest import WITHOUT_CORRECTOR
@@ -19,8 +20,8 @@ from scipy.integrate import solve_ivp
 from exuchair.ema import shipped_surface
 from exuchair.kinematics import fourbar
 from exuchair.params import CONFIGURATIONS, MIN_NODES, configuration
-from ocp.continuation import chain, run_chain, slope_steps, to_result
-from ocp.problem import LeverOCP
+from ocp.continuation import chain, level_steps, run_chain, slope_steps, to_result
+from ocp.problem import POLISH_TOL, LeverOCP
 
 GEAR = 1.75
 TOL = 1e-6
@@ -132,7 +133,7 @@ def test_the_direct_slope_path_reaches_the_papers_optimum():
     """``--slope-path direct`` (not the paper's): 1 deg steps at 0.5 m/s after the level chain,
     then 0.1 m/s steps up or down. On B2, gear 1.0, 0.5 m/s on 4 deg it ends, polished, at the
     optimum of the paper's path to 1e-6, in fewer iterations."""
-    from ocp.continuation import direct_slope_steps, level_steps
+    from ocp.continuation import direct_slope_steps
 
     direct4 = direct_slope_steps(0.5, 4.0)
     assert [s.speed for s in direct4] == [0.5] * 4 and [s.slope_deg for s in direct4] == [1.0, 2.0, 3.0, 4.0]
@@ -193,7 +194,6 @@ def test_a_polished_case_is_the_same_whichever_path_reached_it():
     (MUMPS's default pivot order and METIS). At the steps' tol 1e-6 their objectives differ by
     about 1e-4; polished they agree to 1e-6 (the study's criterion), meet POLISH_TOL, and the
     closure of the cycle holds to 1e-9."""
-    from ocp.problem import POLISH_TOL
 
     p, ema, gear = configuration("B2"), shipped_surface("B2"), 1.5
     steps, polished = [], []
@@ -219,7 +219,6 @@ def test_a_polished_case_is_the_same_whichever_path_reached_it():
 def test_the_warm_steps_corrector_reaches_the_same_polished_optimum():
     """ocp.problem.WARM_START: the same chain (B2, gear 1.5, to 1.0 m/s) with and without IPOPT's
     affine corrector in the warm steps ends, polished, in the same optimum to 1e-6."""
-    from ocp.problem import POLISH_TOL
 
     p, ema, gear = configuration("B2"), shipped_surface("B2"), 1.5
     polished = []
@@ -256,3 +255,71 @@ def test_a_polish_stopped_at_the_acceptable_level_keeps_the_step(solved):
     assert kept.tol == TOL and kept.status == sol.status
     np.testing.assert_array_equal(kept.w, sol.w)
     assert kept.iterations == sol.iterations + stopped.iterations
+
+
+def test_a_time_scaled_start_keeps_the_cycle_and_meets_the_new_mean_speed(solved):
+    """ocp.continuation.time_scaled: the solved 0.5 m/s cycle run twice as fast. Every constraint
+    that is not a collocation defect (Eqs. 16-22, 24, the engagement) holds as well at 1.0 m/s as
+    the solution does at 0.5 m/s; the defects do not (the accelerations are not scaled); the
+    positions and excitations are the solution's; the duration bounds' multipliers are dropped."""
+    from ocp.continuation import time_scaled
+
+    ocp, sol, _ = solved
+    fast = time_scaled(ocp, sol, 2.0 * sol.speed)
+    tr, L = ocp.transcription, ocp.transcription.layout
+    assert fast.T1 == pytest.approx(sol.T1 / 2, rel=1e-15) and fast.T2 == pytest.approx(sol.T2 / 2, rel=1e-15)
+    assert L.get(fast.w, "T1")[0, 0] == fast.T1 and fast.speed == 2.0 * sol.speed
+    for name, moving in (("X1", [1]), ("X2", [1, 3]), ("Xm1", [1]), ("Xm2", [1, 3])):
+        a, b = L.get(sol.w, name), L.get(fast.w, name)
+        still = [r for r in range(a.shape[0]) if r not in moving]
+        np.testing.assert_array_equal(b[still], a[still])
+        np.testing.assert_allclose(b[moving], 2.0 * a[moving], rtol=1e-15)
+    for name in ("U1", "U2", "gear"):
+        np.testing.assert_array_equal(L.get(fast.w, name), L.get(sol.w, name))
+    assert fast.lam_x[L.start("T1")] == 0.0 and fast.lam_x[L.start("T2")] == 0.0
+    g = ca.Function("g", [tr.nlp["x"], tr.nlp["p"]], [tr.nlp["g"]])
+    before = np.asarray(g(sol.w, [sol.speed, 0.0])).ravel()
+    after = np.asarray(g(fast.w, [fast.speed, 0.0])).ravel()
+    C = tr.constraints
+    for name in ("chair_travel_t1", "chair_speed_t1", "lever_t1", "activation_t1", "lever_periodic",
+                 "activation_periodic", "engagement", "mean_speed"):
+        assert np.abs(C.get(after, name)).max() <= 2.0 * np.abs(C.get(before, name)).max() + 1e-12, name
+    behind = C.get(before, "lever_behind_wheel").max()
+    assert C.get(after, "lever_behind_wheel").max() <= 2.0 * max(behind, 0.0) + 1e-12  # Eq. 16
+    defect = np.abs(C.get(before, "defects_propulsion")).max()
+    assert np.abs(C.get(after, "defects_propulsion")).max() > 1e3 * defect
+
+
+def test_the_time_scaled_start_reaches_the_same_polished_optimum():
+    """B2, gear 1.75 (its 0.1 -> 0.2 m/s step, where the start is time-scaled, took 51 iterations
+    unscaled on this project's machines): the chain to 0.5 m/s with and without the scaled start
+    ends, polished, in the same optimum to 1e-6."""
+    from ocp.continuation import time_scaled
+
+    p, ema, gear = configuration("B2"), shipped_surface("B2"), 1.75
+    ocp = LeverOCP(p, ema)
+    plain = None
+    for step in level_steps(0.5):
+        plain = ocp.solve(step.speed, 0.0, gear, plain)
+        assert plain.success, step
+    *_, (_, scaled) = run_chain(ocp, level_steps(0.5), gear)
+    first = ocp.solve(0.1, 0.0, gear)
+    assert time_scaled(ocp, first, 0.2).T1 == pytest.approx(first.T1 / 2)
+    a, b = ocp.polish(plain, gear), ocp.polish(scaled, gear)
+    assert a.tol == b.tol == POLISH_TOL
+    for k in ("objective", "T1", "T2"):
+        assert abs(getattr(b, k) / getattr(a, k) - 1) < 1e-6, k
+
+
+def test_the_heuristics_for_infeasible_problems_keep_the_verdict():
+    """ocp.problem.WARM_START's expect_infeasible_problem: from the same converged 0.9 m/s step of
+    B2's i_r 0.5 chain, the 1.0 m/s step (the study's NA) is declared infeasible with and without
+    the heuristics. (The 0.9 m/s step itself, near that limit, reaches another local optimum
+    without them: J 0.06205 against 0.06166, T1 on its 0.1 s bound in both; not a study case.)"""
+    p, ema, gear = configuration("B2"), shipped_surface("B2"), 0.5
+    ocp = LeverOCP(p, ema)
+    *_, (_, at_09) = run_chain(ocp, level_steps(0.9), gear)
+    without = LeverOCP(p, ema, ipopt_options={"ipopt.expect_infeasible_problem": "no"})
+    for solver in (ocp, without):
+        verdict = solver.solve(1.0, 0.0, gear, at_09)
+        assert not verdict.success and verdict.status == "Infeasible_Problem_Detected"
