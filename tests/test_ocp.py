@@ -194,7 +194,6 @@ def test_a_polished_case_is_the_same_whichever_path_reached_it():
     (MUMPS's default pivot order and METIS). At the steps' tol 1e-6 their objectives differ by
     about 1e-4; polished they agree to 1e-6 (the study's criterion), meet POLISH_TOL, and the
     closure of the cycle holds to 1e-9."""
-
     p, ema, gear = configuration("B2"), shipped_surface("B2"), 1.5
     steps, polished = [], []
     for options in ({}, {"ipopt.mumps_pivot_order": 5}):
@@ -219,7 +218,6 @@ def test_a_polished_case_is_the_same_whichever_path_reached_it():
 def test_the_warm_steps_corrector_reaches_the_same_polished_optimum():
     """ocp.problem.WARM_START: the same chain (B2, gear 1.5, to 1.0 m/s) with and without IPOPT's
     affine corrector in the warm steps ends, polished, in the same optimum to 1e-6."""
-
     p, ema, gear = configuration("B2"), shipped_surface("B2"), 1.5
     polished = []
     for options in ({}, WITHOUT_CORRECTOR):
@@ -292,19 +290,18 @@ def test_a_time_scaled_start_keeps_the_cycle_and_meets_the_new_mean_speed(solved
 
 def test_the_time_scaled_start_reaches_the_same_polished_optimum():
     """B2, gear 1.75 (its 0.1 -> 0.2 m/s step, where the start is time-scaled, took 51 iterations
-    unscaled on this project's machines): the chain to 0.5 m/s with and without the scaled start
+    unscaled on the AMD EPYC, 19 scaled): the chain to 0.5 m/s with and without the scaled start
     ends, polished, in the same optimum to 1e-6."""
-    from ocp.continuation import time_scaled
-
     p, ema, gear = configuration("B2"), shipped_surface("B2"), 1.75
     ocp = LeverOCP(p, ema)
-    plain = None
+    plain, plain_path = None, []
     for step in level_steps(0.5):
         plain = ocp.solve(step.speed, 0.0, gear, plain)
         assert plain.success, step
-    *_, (_, scaled) = run_chain(ocp, level_steps(0.5), gear)
-    first = ocp.solve(0.1, 0.0, gear)
-    assert time_scaled(ocp, first, 0.2).T1 == pytest.approx(first.T1 / 2)
+        plain_path.append(plain)
+    scaled_path = [sol for _, sol in run_chain(ocp, level_steps(0.5), gear)]
+    scaled = scaled_path[-1]
+    assert np.abs(scaled_path[1].w - plain_path[1].w).max() > 1e-6  # the 0.2 m/s steps' paths differ
     a, b = ocp.polish(plain, gear), ocp.polish(scaled, gear)
     assert a.tol == b.tol == POLISH_TOL
     for k in ("objective", "T1", "T2"):
