@@ -5,8 +5,8 @@
 For each options set (a JSON object of IPOPT options, e.g. '{"ipopt.corrector_type": "none"}' for
 the warm steps without the affine corrector; '{}' is ocp.problem.WARM_START as it is), solves the
 paper's level chain to ``--speed`` at each of the study's eight gears: the cold start at 0.1 m/s
-with the default solver, every later step (started as the study starts it,
-``ocp.continuation.warm_start``) and the polish with the options added to the warm solver. Prints
+with the default solver, every later step (``ocp.continuation.run_chain``, started as the study
+starts it) and the polish with the options added to the warm solver. Prints
 each gear's iterations per step, the total and the wall time, and each polished objective's largest
 relative difference from the first options set's (a chain that fails counts its iterations up to
 the failure). The README's "Performance" quotes its output.
@@ -23,7 +23,7 @@ from exuchair.cli import Parser, UsageError, run
 from exuchair.ema import shipped_surface
 from exuchair.params import CONFIGURATIONS, configuration
 from exuchair.size_limits import REPEATS
-from ocp.continuation import level_steps, warm_start
+from ocp.continuation import ContinuationError, level_steps, run_chain
 from ocp.problem import LeverOCP
 from ocp.study.paper import PAPER_GEARS
 
@@ -49,20 +49,19 @@ def chains(config: str, speed: float, options: dict) -> tuple[dict[float, list],
     its: dict[float, list] = {}
     objective: dict[float, float] = {}
     t0 = time.perf_counter()
+    first, *rest = level_steps(speed)
     for gear in PAPER_GEARS:
-        sol, its[gear] = None, []
-        for step in level_steps(speed):
-            if sol is None:
-                new = cold.solve(step.speed, 0.0, gear)
-            else:
-                new = warm.solve(step.speed, 0.0, gear, warm_start(warm, sol, step))
-            its[gear].append(new.iterations)
-            if not new.success:
-                its[gear].append(new.status)
-                break
-            sol = new
-        else:
-            objective[gear] = warm.polish(sol, gear).objective
+        start = cold.solve(first.speed, 0.0, gear)
+        its[gear] = [start.iterations]
+        record = lambda _step, sol, g=gear: its[g].append(sol.iterations)  # noqa: E731
+        try:
+            if not start.success:
+                raise ContinuationError(first, start)
+            done = [start] + [sol for _, sol in run_chain(warm, rest, gear, record, start=start)]
+        except ContinuationError as exc:  # a failing step adds its status
+            its[gear].append(exc.solution.status)
+            continue
+        objective[gear] = warm.polish(done[-1], gear).objective
     return its, objective, time.perf_counter() - t0
 
 
