@@ -70,6 +70,14 @@ WARM_START = {"ipopt.warm_start_init_point": "yes", "ipopt.mu_init": 1e-6,
               "ipopt.corrector_type": "affine", "ipopt.skip_corr_if_neg_curv": "no",
               "ipopt.expect_infeasible_problem": "yes"}
 
+# MUMPS options of the continuation steps (cold and warm solves), not of the polish: the
+# approximate minimum degree ordering and no scaling of the KKT matrix. Measured on the as-built
+# study (AMD EPYC, the trees in turn): IPOPT iterations 15948 -> 15789, wall 57.0 -> 49.4 s, CPU
+# 111.5 -> 96.3 s, the same NA cases and every cell within 6.5e-8 (README, "Performance"). The
+# polish keeps MUMPS's defaults: without its scaling 9 of the 203 polishes stop short of
+# POLISH_TOL, with the AMD ordering 3.
+STEP_MUMPS = {"ipopt.mumps_pivot_order": 0, "ipopt.mumps_permuting_scaling": 0, "ipopt.mumps_scaling": 0}
+
 
 @dataclass
 class Solution:
@@ -189,10 +197,10 @@ class LeverOCP:
         """IPOPT solver (exact Hessian, tol TOL); a warm variant takes multipliers too, and the
         ``polish`` variant is the warm one stopping at POLISH_TOL.
 
-        Warm and polish solvers take WARM_START (measured, see there). The ``fallback`` cold
-        solver uses the monotone update; ``solve`` retries a failed cold start with it (measured:
-        the isometric B1 surface at gear 2.0 fails with the adaptive update at 0.1 m/s, converges
-        with it).
+        Warm and polish solvers take WARM_START, all but the polish STEP_MUMPS (measured, see
+        there). The ``fallback`` cold solver uses the monotone update; ``solve`` retries a failed
+        cold start with it (measured: the isometric B1 surface at gear 2.0 fails with the adaptive
+        update at 0.1 m/s, converges with it).
         """
         key = "polish" if polish else "warm" if warm else ("cold_monotone" if fallback else "cold")
         if key not in self._solvers:
@@ -202,6 +210,8 @@ class LeverOCP:
                     "iteration_callback": self._watch}  # stops on Ctrl-C or a cycle (ocp.iteration_callback)
             if warm or polish:
                 opts.update(WARM_START)
+            if not polish:
+                opts.update(STEP_MUMPS)
             opts.update(self._ipopt_options)
             if polish:
                 opts.update({"ipopt.tol": POLISH_TOL, "ipopt.constr_viol_tol": POLISH_TOL})

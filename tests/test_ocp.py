@@ -14,14 +14,14 @@ import math
 import casadi as ca
 import numpy as np
 import pytest
-from conftest import WITHOUT_CORRECTOR
+from conftest import MUMPS_DEFAULTS, WITHOUT_CORRECTOR
 from scipy.integrate import solve_ivp
 
 from exuchair.ema import shipped_surface
 from exuchair.kinematics import fourbar
 from exuchair.params import CONFIGURATIONS, MIN_NODES, configuration
 from ocp.continuation import chain, level_steps, run_chain, slope_steps, to_result
-from ocp.problem import POLISH_TOL, LeverOCP
+from ocp.problem import POLISH_TOL, STEP_MUMPS, LeverOCP
 
 GEAR = 1.75
 TOL = 1e-6
@@ -224,6 +224,26 @@ def test_the_warm_steps_corrector_reaches_the_same_polished_optimum():
         ocp = LeverOCP(p, ema, ipopt_options=options)
         *_, (_, sol) = run_chain(ocp, chain(1.0, 0.0), gear)
         polished.append(ocp.polish(sol, gear))
+    assert all(s.tol == POLISH_TOL for s in polished)
+    for k in ("objective", "T1", "T2"):
+        a, b = (getattr(s, k) for s in polished)
+        assert abs(b / a - 1) < 1e-6, k
+
+
+def test_the_steps_mumps_options_reach_the_same_polished_optimum():
+    """ocp.problem.STEP_MUMPS: B2, gear 1.5 to 0.5 m/s with the steps' MUMPS options and with
+    MUMPS's defaults (IPOPT's 7, 7, 77). The steps differ; both polishes, which keep MUMPS's
+    defaults, meet POLISH_TOL and agree to 1e-6. (This is one of the 9 cells of the study whose
+    polish stops short of POLISH_TOL when it takes STEP_MUMPS too.)"""
+    p, ema, gear = configuration("B2"), shipped_surface("B2"), 1.5
+    assert set(STEP_MUMPS) == set(MUMPS_DEFAULTS)
+    steps, polished = [], []
+    for options in ({}, MUMPS_DEFAULTS):
+        ocp = LeverOCP(p, ema, ipopt_options=options)
+        *_, (_, sol) = run_chain(ocp, chain(0.5, 0.0), gear)
+        steps.append(sol)
+        polished.append(ocp.polish(sol, gear))
+    assert abs(steps[1].objective / steps[0].objective - 1) > 1e-7  # the paths do differ
     assert all(s.tol == POLISH_TOL for s in polished)
     for k in ("objective", "T1", "T2"):
         a, b = (getattr(s, k) for s in polished)

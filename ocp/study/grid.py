@@ -35,7 +35,7 @@ from exuchair.params import (
 from exuchair.presets import PRESETS
 from exuchair.size_limits import OCP_NODES, check
 from ocp.continuation import SCALED_START_RATIO, SLOPE_PATHS
-from ocp.problem import POLISH_TOL, WARM_START, lever_range, lever_speed_range
+from ocp.problem import POLISH_TOL, STEP_MUMPS, WARM_START, lever_range, lever_speed_range
 from ocp.study.paper import PAPER_GEARS, PAPER_LEVEL_SPEEDS, PAPER_SLOPES
 
 GRID_KEYS = {"configurations", "gears", "speeds", "slopes", "params", "ema", "nodes", "isometric", "preset"}
@@ -115,6 +115,7 @@ def _surface_key(params_json: str, ema: EMASurface, nodes: int | None, max_iter:
     h.update(f"nodes={nodes}|scheme=hermite-simpson|polish_tol={POLISH_TOL:g}".encode())
     h.update(f"|warm={json.dumps(WARM_START, sort_keys=True)}".encode())  # another path: never mixed
     h.update(f"|scaled_start={SCALED_START_RATIO:g}".encode())
+    h.update(f"|step_mumps={json.dumps(STEP_MUMPS, sort_keys=True)}".encode())
     if max_iter is not None:  # a capped study may fail where the default converges: never mixed
         h.update(f"|max_iter={max_iter}".encode())
     if slope_path != "paper":  # another path may reach another local optimum: never mixed
