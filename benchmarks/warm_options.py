@@ -1,6 +1,6 @@
 """IPOPT options of the warm-started steps, measured: iterations of a configuration's level chains.
 
-    python benchmarks/warm_options.py [--config B2] [--speed 1.0] [--options JSON ...]
+    python benchmarks/warm_options.py [--config B2] [--speed 1.0] [--options JSON ...] [--rounds 1]
 
 For each options set (a JSON object of IPOPT options, e.g. '{"ipopt.corrector_type": "none"}' for
 the warm steps without the affine corrector; '{}' is ocp.problem.WARM_START as it is), solves the
@@ -9,13 +9,16 @@ with the default solver, every later step (``ocp.continuation.run_chain``, start
 starts it) and the polish with the options added to the warm solver. Prints
 each gear's iterations per step, the total and the wall time, and each polished objective's largest
 relative difference from the first options set's (a chain that fails counts its iterations up to
-the failure). The README's "Performance" quotes its output.
+the failure). ``--rounds N`` solves every set N times, the sets in turn within each round, and
+prints each set's least and median wall time (the machine's speed drifts within minutes, so sets
+are compared in turn). The README's "Performance" quotes its output.
 Not a test: iterations depend on the CPU's round-off, times on the machine and its load.
 """
 
 from __future__ import annotations
 
 import json
+import statistics
 import sys
 import time
 
@@ -73,19 +76,31 @@ def main(argv: list[str] | None = None) -> int:
                     help=f"top speed of the chains [m/s] (0.1 .. {MAX_SPEED})")
     ap.add_argument("--options", action="append", metavar="JSON",
                     help="IPOPT options added to the warm solver (repeatable; default: '{}' only)")
+    ap.add_argument("--rounds", type=int, default=1,
+                    help=f"times every set is solved, the sets in turn (1 .. {REPEATS}, default 1)")
     args = ap.parse_args(argv)
     if args.config not in CONFIGURATIONS:
         raise UsageError(f"--config must be one of {', '.join(CONFIGURATIONS)}, got {args.config!r}")
     if not 0.1 <= args.speed <= MAX_SPEED:
         raise UsageError(f"--speed must lie in [0.1, {MAX_SPEED}] m/s, got {args.speed}")
+    if not 1 <= args.rounds <= REPEATS:
+        raise UsageError(f"--rounds must lie in 1 .. {REPEATS}, got {args.rounds}")
     sets = [_options(t) for t in (args.options or ["{}"])]
     if len(sets) > REPEATS:
         raise UsageError(f"at most {REPEATS} --options sets")
+    runs: list[tuple[dict, dict, list[float]]] = []  # per set: the first round's steps and J, walls
+    for r in range(args.rounds):
+        for k, opts in enumerate(sets):
+            its, objective, wall = chains(args.config, args.speed, opts)
+            if r == 0:
+                runs.append((its, objective, []))
+            runs[k][2].append(wall)
     reference: dict[float, float] | None = None
-    for opts in sets:
-        its, objective, wall = chains(args.config, args.speed, opts)
+    for opts, (its, objective, walls) in zip(sets, runs, strict=True):
         total = sum(n for steps in its.values() for n in steps if isinstance(n, int))
-        print(f"warm options {json.dumps(opts)}: {total} iterations, {wall:.1f} s")
+        timing = f"{walls[0]:.1f} s" if len(walls) == 1 else \
+            f"wall least {min(walls):.2f} s, median {statistics.median(walls):.2f} s of {len(walls)} rounds"
+        print(f"warm options {json.dumps(opts)}: {total} iterations, {timing}")
         for gear, steps in its.items():
             print(f"  i_r {gear:4.2f}: {steps}")
         if reference is None:

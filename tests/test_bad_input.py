@@ -133,6 +133,7 @@ CASES: list[tuple[str, list[str], str]] = [
     ("warm", ["--options", "{{\"ipopt.tol\": "], "--options must be a JSON object, got"),  # {{: str.format
     ("warm", ["--options", "{{\"ipopt.tol\": true}}"], "--options values must be strings or numbers"),
     ("warm", ["--config", "Z9"], "--config must be one of"),
+    ("warm", ["--rounds", "0"], "--rounds must lie in 1 .. "),
     ("causes", ["-o", "{dir}"], "-o {dir}: is a folder"),
     ("causes", ["-o", "{missing}/c.md"], "does not exist"),
     ("memory", ["-o", "{missing}/m.md"], "does not exist"),
