@@ -3,15 +3,15 @@
     python benchmarks/warm_options.py [--config B2] [--speed 1.0] [--options JSON ...] [--rounds 1]
 
 For each options set (a JSON object of IPOPT options, e.g. '{"ipopt.corrector_type": "none"}' for
-the warm steps without the affine corrector; '{}' is ocp.problem.WARM_START as it is), solves the
-paper's level chain to ``--speed`` at each of the study's eight gears: the cold start at 0.1 m/s
-with the default solver, every later step (``ocp.continuation.run_chain``, started as the study
-starts it) and the polish with the options added to the warm solver. Prints
-each gear's iterations per step, the total and the wall time, and each polished objective's largest
-relative difference from the first options set's (a chain that fails counts its iterations up to
-the failure). ``--rounds N`` solves every set N times, the sets in turn within each round, and
-prints each set's least and median wall time (the machine's speed drifts within minutes, so sets
-are compared in turn). The README's "Performance" quotes its output.
+the warm steps without the affine corrector; '{}' is the warm steps as the study takes them,
+ocp.problem.WARM_START and STEP_MUMPS), solves the paper's level chain to ``--speed`` at each of
+the study's eight gears: the cold start at 0.1 m/s with the default solver, every later step
+(``ocp.continuation.run_chain``, started as the study starts it) and the polish with the options
+added to the warm solver. Prints each gear's iterations per step, the total and the wall time,
+and each polished objective's largest relative difference from the first options set's (a chain
+that fails counts its iterations up to the failure). ``--rounds N`` solves every set N times, the
+sets in turn within each round, and prints each set's least and median wall time (the machine's
+speed drifts within minutes, so sets are compared in turn). The README's "Performance" quotes its output.
 Not a test: iterations depend on the CPU's round-off, times on the machine and its load.
 """
 

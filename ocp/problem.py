@@ -72,10 +72,11 @@ WARM_START = {"ipopt.warm_start_init_point": "yes", "ipopt.mu_init": 1e-6,
 
 # MUMPS options of the continuation steps (cold and warm solves), not of the polish: the
 # approximate minimum degree ordering and no scaling of the KKT matrix. Measured on the as-built
-# study (AMD EPYC, the trees in turn): IPOPT iterations 15948 -> 15789, wall 57.0 -> 49.4 s, CPU
-# 111.5 -> 96.3 s, the same NA cases and every cell within 6.5e-8 (README, "Performance"). The
-# polish keeps MUMPS's defaults: without its scaling 9 of the 203 polishes stop short of
-# POLISH_TOL, with the AMD ordering 3.
+# study (AMD EPYC): IPOPT iterations 15948 -> 15789, the same NA cases and every cell within
+# 6.5e-8; a few percent less time at most (median of 5 runs in turn with the tree before 77.5 ->
+# 70.7 s; in one process 2-3 % less CPU per iteration; README, "Performance"). The polish keeps
+# MUMPS's defaults: without its scaling 9 of the 203 polishes stop short of POLISH_TOL, with the
+# AMD ordering 3.
 STEP_MUMPS = {"ipopt.mumps_pivot_order": 0, "ipopt.mumps_permuting_scaling": 0, "ipopt.mumps_scaling": 0}
 
 
