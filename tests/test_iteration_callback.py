@@ -6,8 +6,9 @@ off, IPOPT makes no progress in the iterations the rule saves (``-m slow``).
 
 Whether that solve cycles depends on round-off and on the warm starts. The tests solve it as the
 study did before its warm steps took IPOPT's affine corrector and its heuristics for infeasible
-problems (ocp.problem.WARM_START), every step started from the previous solution itself (no time-
-scaled start, ocp.continuation.warm_start): then on the Intel Xeon it cycles (stopped after 367
+problems (ocp.problem.WARM_START) and its steps MUMPS's non-default options (STEP_MUMPS), every
+step started from the previous solution itself (no time-scaled start,
+ocp.continuation.warm_start): then on the Intel Xeon it cycles (stopped after 367
 iterations); on an AMD EPYC IPOPT declares it locally infeasible itself, after 270 (with the
 corrector there: after 253). Either way the case fails early.
 """

@@ -129,6 +129,20 @@ def test_continuation_steps_follow_the_paper():
     assert slope_steps(0.3, 1.0)[-1].speed == pytest.approx(0.3)
 
 
+def _b2_polished_chain(gear: float, speed: float, options: dict):
+    """B2's level chain to ``speed`` [m/s] at ``gear`` with IPOPT ``options`` added: the OCP, the
+    chain's last step and its polish."""
+    ocp = LeverOCP(configuration("B2"), shipped_surface("B2"), ipopt_options=options)
+    *_, (_, sol) = run_chain(ocp, chain(speed, 0.0), gear)
+    return ocp, sol, ocp.polish(sol, gear)
+
+
+def _assert_same_optimum(a, b) -> None:
+    """J, T1 and T2 of two polished solutions agree to 1e-6 (the study's criterion)."""
+    for k in ("objective", "T1", "T2"):
+        assert abs(getattr(b, k) / getattr(a, k) - 1) < 1e-6, k
+
+
 def test_the_direct_slope_path_reaches_the_papers_optimum():
     """``--slope-path direct`` (not the paper's): 1 deg steps at 0.5 m/s after the level chain,
     then 0.1 m/s steps up or down. On B2, gear 1.0, 0.5 m/s on 4 deg it ends, polished, at the
@@ -147,9 +161,7 @@ def test_the_direct_slope_path_reaches_the_papers_optimum():
         sols = [s for _, s in run_chain(ocp, steps, gear, start=level)]
         ends.append(ocp.polish(sols[-1], gear))
         its.append(sum(s.iterations for s in sols))
-    paper, direct = ends
-    for k in ("objective", "T1", "T2"):
-        assert abs(getattr(direct, k) / getattr(paper, k) - 1) < 1e-6, k
+    _assert_same_optimum(*ends)
     assert its[1] < its[0] / 2
 
 
@@ -194,12 +206,10 @@ def test_a_polished_case_is_the_same_whichever_path_reached_it():
     (MUMPS's default pivot order and METIS). At the steps' tol 1e-6 their objectives differ by
     about 1e-4; polished they agree to 1e-6 (the study's criterion), meet POLISH_TOL, and the
     closure of the cycle holds to 1e-9."""
-    p, ema, gear = configuration("B2"), shipped_surface("B2"), 1.5
+    gear = 1.5
     steps, polished = [], []
     for options in ({}, {"ipopt.mumps_pivot_order": 5}):
-        ocp = LeverOCP(p, ema, ipopt_options=options)
-        *_, (_, sol) = run_chain(ocp, chain(1.0, 0.0), gear)
-        done = ocp.polish(sol, gear)
+        ocp, sol, done = _b2_polished_chain(gear, 1.0, options)
         assert done.success and done.tol == POLISH_TOL and sol.tol == 1e-6
         assert done.iterations > sol.iterations  # the polish's own iterations are counted
         r = to_result(ocp, done, "B2")
@@ -208,9 +218,7 @@ def test_a_polished_case_is_the_same_whichever_path_reached_it():
         steps.append(sol)
         polished.append(done)
     assert abs(steps[1].objective / steps[0].objective - 1) > 1e-5  # the paths do differ
-    for k in ("objective", "T1", "T2"):
-        a, b = (getattr(s, k) for s in polished)
-        assert abs(b / a - 1) < 1e-6, k
+    _assert_same_optimum(*polished)
     with pytest.raises(ValueError, match="starts from a Solution"):
         ocp.solve(1.0, 0.0, gear, polish=True)
 
@@ -218,16 +226,9 @@ def test_a_polished_case_is_the_same_whichever_path_reached_it():
 def test_the_warm_steps_corrector_reaches_the_same_polished_optimum():
     """ocp.problem.WARM_START: the same chain (B2, gear 1.5, to 1.0 m/s) with and without IPOPT's
     affine corrector in the warm steps ends, polished, in the same optimum to 1e-6."""
-    p, ema, gear = configuration("B2"), shipped_surface("B2"), 1.5
-    polished = []
-    for options in ({}, WITHOUT_CORRECTOR):
-        ocp = LeverOCP(p, ema, ipopt_options=options)
-        *_, (_, sol) = run_chain(ocp, chain(1.0, 0.0), gear)
-        polished.append(ocp.polish(sol, gear))
+    polished = [_b2_polished_chain(1.5, 1.0, options)[2] for options in ({}, WITHOUT_CORRECTOR)]
     assert all(s.tol == POLISH_TOL for s in polished)
-    for k in ("objective", "T1", "T2"):
-        a, b = (getattr(s, k) for s in polished)
-        assert abs(b / a - 1) < 1e-6, k
+    _assert_same_optimum(*polished)
 
 
 def test_the_steps_mumps_options_reach_the_same_polished_optimum():
@@ -235,19 +236,11 @@ def test_the_steps_mumps_options_reach_the_same_polished_optimum():
     MUMPS's defaults (IPOPT's 7, 7, 77). The steps differ; both polishes, which keep MUMPS's
     defaults, meet POLISH_TOL and agree to 1e-6. (This is one of the 9 cells of the study whose
     polish stops short of POLISH_TOL when it takes STEP_MUMPS too.)"""
-    p, ema, gear = configuration("B2"), shipped_surface("B2"), 1.5
     assert set(STEP_MUMPS) == set(MUMPS_DEFAULTS)
-    steps, polished = [], []
-    for options in ({}, MUMPS_DEFAULTS):
-        ocp = LeverOCP(p, ema, ipopt_options=options)
-        *_, (_, sol) = run_chain(ocp, chain(0.5, 0.0), gear)
-        steps.append(sol)
-        polished.append(ocp.polish(sol, gear))
-    assert abs(steps[1].objective / steps[0].objective - 1) > 1e-7  # the paths do differ
-    assert all(s.tol == POLISH_TOL for s in polished)
-    for k in ("objective", "T1", "T2"):
-        a, b = (getattr(s, k) for s in polished)
-        assert abs(b / a - 1) < 1e-6, k
+    (_, step_a, a), (_, step_b, b) = (_b2_polished_chain(1.5, 0.5, o) for o in ({}, MUMPS_DEFAULTS))
+    assert abs(step_b.objective / step_a.objective - 1) > 1e-7  # the paths do differ
+    assert a.tol == b.tol == POLISH_TOL
+    _assert_same_optimum(a, b)
 
 
 def test_a_polish_that_does_not_converge_keeps_the_step(solved):
@@ -324,8 +317,7 @@ def test_the_time_scaled_start_reaches_the_same_polished_optimum():
     assert np.abs(scaled_path[1].w - plain_path[1].w).max() > 1e-6  # the 0.2 m/s steps' paths differ
     a, b = ocp.polish(plain, gear), ocp.polish(scaled, gear)
     assert a.tol == b.tol == POLISH_TOL
-    for k in ("objective", "T1", "T2"):
-        assert abs(getattr(b, k) / getattr(a, k) - 1) < 1e-6, k
+    _assert_same_optimum(a, b)
 
 
 def test_the_heuristics_for_infeasible_problems_keep_the_verdict():
