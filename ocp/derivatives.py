@@ -13,6 +13,12 @@ code-generated to C and compiled once with gcc (on-disk cache keyed by a hash of
 configuration compiles once per machine), while the linear and bilinear rest of the NLP is
 assembled symbolically from a copy of g in which every f(z_p) is a placeholder (the defect
 blocks of ``ocp.transcription``, found by name), so no index bookkeeping is written by hand.
+The per-point functions evaluate the EMA spline from its grid cell's bicubic polynomial, whose
+coefficients each point takes as an input (``exuchair.ema.cells``: looked up from the point's
+lever angle and speed, constant on a cell, so never differentiated): CasADi's B-spline would run
+a de Boor recursion for the value and each derivative apart (``benchmarks/instruction_count.py``
+on B2's warm steps: the compiled blocks 16.6 -> 4.3 million instructions per IPOPT iteration,
+the lookups 1.6 million in CasADi's virtual machine; the whole iteration 55.5 -> 44.9 million).
 The result is the same NLP with the same derivatives (a test compares them with CasADi's own to
 round-off), about 4x cheaper per IPOPT iteration. Without gcc the mapped functions run in
 CasADi's virtual machine (still about 1.5x faster than the inlined graph).
@@ -29,6 +35,7 @@ from typing import NamedTuple
 
 import casadi as ca
 
+from exuchair.ema.cells import CELL_SIZE, EMACells
 from ocp.transcription import NU, NX1, NX2, Transcription
 
 COMPILE_FLAGS = ("-O1",)  # measured: -O0 3x slower Hessian, -O2 no faster than -O1 but slower to build
@@ -69,39 +76,49 @@ def compile_functions(funcs: list[ca.Function], prefix: str) -> list[ca.Function
     return [ca.external(f.name(), str(so)) for f, so in zip(funcs, libs, strict=True)]
 
 
+class PointDynamics(NamedTuple):
+    """The phase dynamics xdot = f(x, u, gear, phi, c) with the EMA spline given at each point by
+    its cell's coefficients c (``exuchair.ema.cells``), and the cells that ``lookup`` them."""
+
+    f1: ca.Function  # propulsion (Eq. 4 with Eqs. 10-13)
+    f2: ca.Function  # recovery (Eq. 5 with Eqs. 10-13)
+    cells: EMACells
+
+
 def _point_functions(f: ca.Function, nx: int, nu: int, with_gear: bool, tag: str):
-    """Per-point Hessian (lower triangle) and gradient of w.f, f with its Jacobian, and f."""
+    """Per-point Hessian (lower triangle) and gradient of w.f, f with its Jacobian, and f; each
+    takes the point's EMA cell coefficients c as its last input."""
     nz = nx + nu + (1 if with_gear else 0)
-    z, w, phi = ca.SX.sym("z", nz), ca.SX.sym("w", nx), ca.SX.sym("phi")
+    z, w, phi, c = ca.SX.sym("z", nz), ca.SX.sym("w", nx), ca.SX.sym("phi"), ca.SX.sym("c", CELL_SIZE)
     if not with_gear:  # the recovery dynamics take the gear as an argument but must not use it
         gear = ca.SX.sym("gear")
-        if ca.depends_on(f(z[:nx], z[nx:nx + nu], gear, phi), gear):
+        if ca.depends_on(f(z[:nx], z[nx:nx + nu], gear, phi, c), gear):
             raise ValueError(f"{f.name()} depends on the gear: add it to the point variables")
-    fz = f(z[:nx], z[nx:nx + nu], z[nz - 1] if with_gear else 0.0, phi)
+    fz = f(z[:nx], z[nx:nx + nu], z[nz - 1] if with_gear else 0.0, phi, c)
     H, G = ca.hessian(ca.dot(w, fz), z)
     H, G, J = ca.sparsify(ca.tril(H)), ca.sparsify(G), ca.sparsify(ca.jacobian(fz, z))
-    hf = ca.Function(f"hf_{tag}", [z, w, phi], ca.cse([H, G]))
-    jf = ca.Function(f"jf_{tag}", [z, phi], ca.cse([fz, J]))
-    ff = ca.Function(f"ff_{tag}", [z, phi], [fz])
+    hf = ca.Function(f"hf_{tag}", [z, w, phi, c], ca.cse([H, G]))
+    jf = ca.Function(f"jf_{tag}", [z, phi, c], ca.cse([fz, J]))
+    ff = ca.Function(f"ff_{tag}", [z, phi, c], [fz])
     return hf, jf, ff, nz
 
 
 class _PointFunctions(NamedTuple):
     """The compiled per-point functions of both phases, mapped over the 2N - 1 points of a phase."""
 
-    hf1: ca.Function  # (z, w, phi) -> lower Hessian and gradient of w.f, propulsion
+    hf1: ca.Function  # (z, w, phi, c) -> lower Hessian and gradient of w.f, propulsion
     hf2: ca.Function
-    jf1: ca.Function  # (z, phi) -> f and its Jacobian
+    jf1: ca.Function  # (z, phi, c) -> f and its Jacobian
     jf2: ca.Function
-    ff1: ca.Function  # (z, phi) -> f
+    ff1: ca.Function  # (z, phi, c) -> f
     ff2: ca.Function
     nz1: int  # variables per point: state, control (and the gear in propulsion)
     nz2: int
 
 
-def _compiled_points(tr: Transcription, npts: int) -> _PointFunctions:
-    hf1, jf1, ff1, nz1 = _point_functions(tr.f1, NX1, NU, True, "p1")
-    hf2, jf2, ff2, nz2 = _point_functions(tr.f2, NX2, NU, False, "p2")
+def _compiled_points(tr: Transcription, points: PointDynamics, npts: int) -> _PointFunctions:
+    hf1, jf1, ff1, nz1 = _point_functions(points.f1, NX1, NU, True, "p1")
+    hf2, jf2, ff2, nz2 = _point_functions(points.f2, NX2, NU, False, "p2")
     tag = f"exuchair_n{tr.nodes}"
     hf1m, hf2m, jf1m, jf2m, ff1m, ff2m = compile_functions(
         [fn.map(npts) for fn in (hf1, hf2, jf1, jf2, ff1, ff2)], tag)
@@ -162,15 +179,16 @@ def _jacobian_assembly(tr: Transcription, pf: _PointFunctions, gF: ca.SX, F1s: c
     return asm_jac, asm_g
 
 
-def compiled_nlp(tr: Transcription) -> tuple[dict, dict]:
+def compiled_nlp(tr: Transcription, points: PointDynamics) -> tuple[dict, dict]:
     """The NLP of ``tr`` as MX (objective, compiled g) and the nlpsol options that pass IPOPT
-    the assembled exact Hessian, Jacobian and gradient."""
+    the assembled exact Hessian, Jacobian and gradient; ``points``: the phase dynamics of ``tr``
+    in the per-point form (the EMA spline by cell coefficients)."""
     if tr.scheme != "hermite-simpson":
         raise ValueError("compiled derivatives cover the Hermite-Simpson scheme")
     n, L, nlp = tr.nodes, tr.layout, tr.nlp
     npts = 2 * n - 1  # nodes, then midpoints: the order in which defects() evaluates f
     xs = nlp["x"]
-    pf = _compiled_points(tr, npts)
+    pf = _compiled_points(tr, points, npts)
     Z1, Z2 = _point_variables(tr)
 
     # g with every f(z_p) replaced by a placeholder column F_p in the defect blocks
@@ -189,14 +207,19 @@ def compiled_nlp(tr: Transcription) -> tuple[dict, dict]:
     # MX composition of the pieces
     x, p = ca.MX.sym("x", xs.numel()), ca.MX.sym("p", nlp["p"].numel())
     lf, lgm = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", lam_g.numel())
+
+    def cells(z):  # each point's EMA cell coefficients, from its gamma and gamma_dot (rows 0, 1)
+        return points.cells.lookup(z[0, :], z[1, :])
+
     z1, z2, w1, w2 = prep(x, lgm)
-    H1, G1 = pf.hf1(z1, w1, p[1])
-    H2, G2 = pf.hf2(z2, w2, p[1])
+    H1, G1 = pf.hf1(z1, w1, p[1], cells(z1))
+    H2, G2 = pf.hf2(z2, w2, p[1], cells(z2))
     i1, i2 = L.start("T1"), L.start("T2")
     hess = asm_hess(x, p, lf, lgm, H1, G1, H2, G2, x[i1] / (n - 1), x[i2] / (n - 1))
     z1, z2, _, _ = prep(x, ca.DM.zeros(lam_g.numel()))
-    F1, J1 = pf.jf1(z1, p[1])
-    F2, J2 = pf.jf2(z2, p[1])
+    c1, c2 = cells(z1), cells(z2)
+    F1, J1 = pf.jf1(z1, p[1], c1)
+    F2, J2 = pf.jf2(z2, p[1], c2)
     gg, jj = asm_jac(x, p, F1, J1, F2, J2)
     objective = ca.Function("objective", [xs, nlp["p"]], [nlp["f"], ca.gradient(nlp["f"], xs)])
     f_x, grad_x = objective(x, p)
@@ -207,5 +230,5 @@ def compiled_nlp(tr: Transcription) -> tuple[dict, dict]:
         "grad_f": ca.Function("nlp_grad_f", [x, p], [f_x, grad_x], ["x", "p"], ["f", "grad_f_x"]),
         "calc_lam_p": False, "no_nlp_grad": True,
     }
-    mx_nlp = {"x": x, "p": p, "f": f_x, "g": asm_g(x, p, pf.ff1(z1, p[1]), pf.ff2(z2, p[1]))}
+    mx_nlp = {"x": x, "p": p, "f": f_x, "g": asm_g(x, p, pf.ff1(z1, p[1], c1), pf.ff2(z2, p[1], c2))}
     return mx_nlp, options

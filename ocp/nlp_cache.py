@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import hashlib
 import importlib.util
+from collections.abc import Callable
 from functools import cache
 from pathlib import Path
 from typing import NamedTuple
@@ -27,7 +28,7 @@ import numpy as np
 from exuchair.ema import EMASurface
 from exuchair.fileio import atomic_write_bytes
 from exuchair.params import Params, ocp_json
-from ocp.derivatives import COMPILE_FLAGS, cache_dir, compiled_nlp
+from ocp.derivatives import COMPILE_FLAGS, PointDynamics, cache_dir, compiled_nlp
 from ocp.transcription import Transcription
 
 MAGIC = b"exuchair-nlp-cache 1\n"
@@ -69,8 +70,8 @@ def nlp_key(params: Params, ema: EMASurface, tr: Transcription) -> str:
     return h.hexdigest()[:24]
 
 
-def _build(tr: Transcription) -> BuiltNLP:
-    nlp, options = compiled_nlp(tr)
+def _build(tr: Transcription, points: PointDynamics) -> BuiltNLP:
+    nlp, options = compiled_nlp(tr, points)
     fn = ca.Function("nlp", [nlp["x"], nlp["p"]], [nlp["f"], nlp["g"]], ["x", "p"], ["f", "g"])
     if set(options) != set(NLP_FUNCTIONS[1:]) | set(FIXED_OPTIONS):
         raise RuntimeError("ocp.derivatives returned options the NLP cache does not know")
@@ -107,13 +108,14 @@ def _store(path: Path, built: BuiltNLP) -> None:
     atomic_write_bytes(path, MAGIC + hashlib.sha256(payload).hexdigest().encode() + b"\n" + payload)
 
 
-def cached_nlp(params: Params, ema: EMASurface, tr: Transcription) -> BuiltNLP:
+def cached_nlp(params: Params, ema: EMASurface, tr: Transcription,
+               points: Callable[[], PointDynamics]) -> BuiltNLP:
     """The NLP of ``tr`` with its compiled exact derivatives: loaded from the cache, or built
-    (``ocp.derivatives``) and stored."""
+    (``ocp.derivatives``, from the per-point dynamics ``points()`` makes) and stored."""
     path = cache_dir() / f"nlp_{nlp_key(params, ema, tr)}.casadi"
     built = _load(path) if path.is_file() else None
     if built is None:
-        built = _build(tr)
+        built = _build(tr, points())
         cache_dir().mkdir(parents=True, exist_ok=True)
         _store(path, built)
     return built

@@ -37,9 +37,11 @@ import numpy as np
 from exuchair import interrupt
 from exuchair.dynamics import dynamics
 from exuchair.ema import EMASurface, activation_rate
+from exuchair.ema.cells import CELL_SIZE
 from exuchair.kinematics import fourbar
 from exuchair.params import MIN_NODES, Params
 from ocp.collocation import SCHEMES
+from ocp.derivatives import PointDynamics
 from ocp.guess import initial_guess
 from ocp.iteration_callback import CYCLE_STATUS, IterationWatch
 from ocp.nlp_cache import BuiltNLP, cached_nlp
@@ -165,29 +167,40 @@ class LeverOCP:
         """Recovery dynamics xdot = f2(x2, u, gear, phi) (Eq. 5 with Eqs. 10-13)."""
         return self.transcription.f2
 
-    def _phase_functions(self) -> tuple[ca.Function, ca.Function]:
+    def _phase_functions(self, cells: bool = False) -> tuple[ca.Function, ca.Function]:
         """xdot = f(x, u, gear, phi) of propulsion (Eq. 4) and recovery (Eq. 5), with the EMA
-        torques (Eqs. 10-11) and activation dynamics (Eqs. 12-13)."""
+        torques (Eqs. 10-11) and activation dynamics (Eqs. 12-13). With ``cells``, f(x, u, gear,
+        phi, c) takes the EMA spline's cell coefficients at the point (``exuchair.ema.cells``):
+        the same dynamics, the form the compiled derivatives evaluate (``ocp.derivatives``)."""
         p, dyn, ema = self.params, dynamics(self.params), self.ema
         ta, td = p.activation.t_act, p.activation.t_deact
         u = ca.SX.sym("u", NU)
         gear, phi = ca.SX.sym("gear"), ca.SX.sym("phi")
+        c = [ca.SX.sym("c", CELL_SIZE)] if cells else []
+
+        def torque(aa, an, g, gd):  # Eqs. 10-11
+            if not cells:
+                return ema.torque(aa, an, g, gd)
+            ago, ant = ema.cells.torque_max(c[0], g, gd)
+            return aa * ago + an * ant
 
         x1 = ca.SX.sym("x1", NX1)
         g, gd, aa, an = x1[0], x1[1], x1[2], x1[3]
-        tau = ema.torque(aa, an, g, gd)  # Eqs. 10-11
-        gdd = dyn.propulsion_accel(g, gd, tau, gear, phi)  # Eq. 4
+        gdd = dyn.propulsion_accel(g, gd, torque(aa, an, g, gd), gear, phi)  # Eq. 4
         rhs1 = ca.vertcat(gd, gdd, activation_rate(u[0], aa, ta, td), activation_rate(u[1], an, ta, td))
-        f1 = ca.Function("f_propulsion", [x1, u, gear, phi], [ca.cse(rhs1)])
+        f1 = ca.Function("f_propulsion", [x1, u, gear, phi, *c], [ca.cse(rhs1)])
 
         x2 = ca.SX.sym("x2", NX2)
         g, gd, x, xd, aa, an = (x2[i] for i in range(NX2))
-        tau = ema.torque(aa, an, g, gd)
-        qdd = dyn.recovery_accel(ca.vertcat(g, x), ca.vertcat(gd, xd), tau, phi)  # Eq. 5
+        qdd = dyn.recovery_accel(ca.vertcat(g, x), ca.vertcat(gd, xd), torque(aa, an, g, gd), phi)  # Eq. 5
         rhs2 = ca.vertcat(gd, qdd[0], xd, qdd[1],
                           activation_rate(u[0], aa, ta, td), activation_rate(u[1], an, ta, td))  # Eqs. 12-13
-        f2 = ca.Function("f_recovery", [x2, u, gear, phi], [ca.cse(rhs2)])
+        f2 = ca.Function("f_recovery", [x2, u, gear, phi, *c], [ca.cse(rhs2)])
         return f1, f2
+
+    def _point_dynamics(self) -> PointDynamics:
+        """The phase dynamics in the form the compiled derivatives take (``ocp.derivatives``)."""
+        return PointDynamics(*self._phase_functions(cells=True), self.ema.cells)
 
     def bounds(self, gear: float | str) -> tuple[np.ndarray, np.ndarray]:
         """Variable bounds for a pinned gear ratio or ``"free"`` (Eqs. 15, 23, phase bounds)."""
@@ -219,7 +232,8 @@ class LeverOCP:
             if self.scheme == "hermite-simpson":  # same NLP, compiled block-sparse derivatives
                 if self._compiled is None:  # built once per machine, then loaded (ocp.nlp_cache)
                     t0 = time.perf_counter()
-                    self._compiled = cached_nlp(self.params, self.ema, self.transcription)
+                    self._compiled = cached_nlp(self.params, self.ema, self.transcription,
+                                                self._point_dynamics)
                     self.build_time_s += time.perf_counter() - t0
                 nlp = self._compiled.nlp
                 opts.update(self._compiled.options)

@@ -23,7 +23,11 @@ def run_case(target: str, args: list[str]) -> int:
     sys.argv = [target, *args]
     try:
         if target.endswith(".py"):
-            runpy.run_path(target, run_name="__main__")
+            sys.path.insert(0, os.path.dirname(os.path.abspath(target)))  # as `python script.py` does
+            try:
+                runpy.run_path(target, run_name="__main__")
+            finally:
+                sys.path.pop(0)
         else:
             runpy.run_module(target, run_name="__main__", alter_sys=True)
         return 0

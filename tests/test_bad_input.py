@@ -46,6 +46,7 @@ COMMANDS = {
     "factors": (str(ROOT / "benchmarks" / "paper_factors.py"), "python benchmarks/paper_factors.py"),
     "published": (str(ROOT / "benchmarks" / "published_tables.py"), "python benchmarks/published_tables.py"),
     "warm": (str(ROOT / "benchmarks" / "warm_options.py"), "python benchmarks/warm_options.py"),
+    "count": (str(ROOT / "benchmarks" / "instruction_count.py"), "python benchmarks/instruction_count.py"),
 }
 SOLVE = ["--config", "B2", "--gear", "1.75", "--speed", "1.0"]
 
@@ -134,6 +135,10 @@ CASES: list[tuple[str, list[str], str]] = [
     ("warm", ["--options", "{{\"ipopt.tol\": true}}"], "--options values must be strings or numbers"),
     ("warm", ["--config", "Z9"], "--config must be one of"),
     ("warm", ["--rounds", "0"], "--rounds must lie in 1 .. "),
+    ("count", ["--steps", "11"], "--steps must lie in 1 .. 10"),
+    ("count", ["--gear", "nan"], "--gear must lie in [0.25, 4]"),
+    ("count", ["--config", "Z9"], "--config must be one of"),
+    ("count", ["--source", "{dir}"], "not an exuchair source tree"),
     ("causes", ["-o", "{dir}"], "-o {dir}: is a folder"),
     ("causes", ["-o", "{missing}/c.md"], "does not exist"),
     ("memory", ["-o", "{missing}/m.md"], "does not exist"),

@@ -10,7 +10,8 @@ problems (ocp.problem.WARM_START) and its steps MUMPS's non-default options (STE
 step started from the previous solution itself (no time-scaled start,
 ocp.continuation.warm_start): then on the Intel Xeon it cycles (stopped after 367
 iterations); on an AMD EPYC IPOPT declares it locally infeasible itself, after 270 (with the
-corrector there: after 253). Either way the case fails early.
+corrector there: after 253; with the EMA spline by cell polynomials, a round-off change, after
+690). Either way the case fails well before IPOPT's limit of 3000 iterations.
 """
 
 from __future__ import annotations
@@ -86,7 +87,7 @@ def test_the_cycling_solve_of_the_study_stops_early():
     ocp, before = _c3_at_gear_half()
     sol = ocp.solve(1.0, 0.0, 0.5, before)
     assert not sol.success and sol.status in (CYCLE_STATUS, "Infeasible_Problem_Detected")  # module doc
-    assert sol.iterations < 600  # cycling, IPOPT alone runs to its limit of 3000
+    assert sol.iterations < 1000  # cycling, IPOPT alone runs to its limit of 3000 (module doc)
     assert sol.status != CYCLE_STATUS or sol.iterations > CYCLE_REPEATS
 
 

@@ -32,6 +32,11 @@ def cache(tmp_path, monkeypatch):
     return tmp_path
 
 
+def _cached(ocp: LeverOCP) -> BuiltNLP:
+    """The cached build of ``ocp``'s NLP, as LeverOCP takes it."""
+    return cached_nlp(ocp.params, ocp.ema, ocp.transcription, ocp._point_dynamics)
+
+
 def _chain(ocp: LeverOCP) -> list:
     out, prev = [], None
     for speed in (0.1, 0.2, 0.3):
@@ -47,7 +52,7 @@ def test_loaded_build_solves_bit_for_bit(cache, monkeypatch):
     files = list(cache.glob("nlp_*.casadi"))
     assert len(files) == 1 and files[0].read_bytes().startswith(MAGIC)
     # a loaded build needs neither the phase dynamics (0.11 s, measured) nor the symbolic NLP
-    monkeypatch.setattr(LeverOCP, "_phase_functions", lambda self: pytest.fail("phase dynamics built"))
+    monkeypatch.setattr(LeverOCP, "_phase_functions", lambda self, cells=False: pytest.fail("dynamics built"))
     loaded = LeverOCP(p.with_gear(2.0), ema)  # another default gear: the same NLP, loaded
     assert _chain(loaded) == first
     assert "constraints" not in vars(loaded.transcription)
@@ -71,22 +76,23 @@ def test_the_nlp_does_not_depend_on_the_default_gear_nor_the_pitch_values(cache)
     casters = replace(p, pitch=replace(p.pitch, caster_x=0.6, trunk_com_x=0.1))
     tr = LeverOCP(p, ema).transcription
     assert nlp_key(casters, ema, tr) == nlp_key(p, ema, tr)
-    built = [cached_nlp(q, ema, LeverOCP(q, ema).transcription) for q in (p, p.with_gear(0.5))]
-    built.append(_build(LeverOCP(casters, ema).transcription))  # built, not loaded from the cache
+    built = [_cached(LeverOCP(q, ema)) for q in (p, p.with_gear(0.5))]
+    ocp = LeverOCP(casters, ema)
+    built.append(_build(ocp.transcription, ocp._point_dynamics()))  # built, not loaded from the cache
     a, *others = ([f.serialize() for f in (b.nlp, b.options["hess_lag"], b.options["jac_g"])] for b in built)
     assert all(o == a for o in others)
 
 
 def test_damaged_file_is_rebuilt(cache):
     p, ema = configuration("A0"), shipped_surface("A0")
-    tr = LeverOCP(p, ema).transcription
-    good = cached_nlp(p, ema, tr)
+    ocp = LeverOCP(p, ema)
+    good = _cached(ocp)
     path = next(cache.glob("nlp_*.casadi"))
     data = bytearray(path.read_bytes())
     data[len(data) // 2] ^= 1  # one flipped bit: the checksum no longer matches
     path.write_bytes(bytes(data))
     assert _load(path) is None
-    again = cached_nlp(p, ema, tr)
+    again = _cached(ocp)
     assert _load(path) is not None and again.lbg.size == good.lbg.size
     path.write_bytes(b"not a cache file")
     assert _load(path) is None

@@ -17,7 +17,7 @@ from ocp.transcription import Constraints, Transcription
 @pytest.mark.parametrize("config, gear, speed, slope", [("B2", 1.75, 1.0, 0.0), ("C2", 1.0, 0.5, 4.0)])
 def test_compiled_derivatives_match_casadi(config, gear, speed, slope):
     ocp = LeverOCP(configuration(config), shipped_surface(config), nodes=11)
-    _check_against_casadi(ocp.transcription, ocp.limits, gear, speed, slope)
+    _check_against_casadi(ocp.transcription, ocp._point_dynamics(), ocp.limits, gear, speed, slope)
 
 
 class Reversed(Transcription):
@@ -36,11 +36,13 @@ def test_derivatives_find_the_defects_by_name():
     ocp = LeverOCP(configuration("B2"), shipped_surface("B2"), nodes=11)
     tr = Reversed(lambda: (ocp.f1, ocp.f2), ocp.nodes, ocp.scheme, ocp.params.chair.wheel_radius)
     assert list(tr.constraints.exprs)[-1] == "defects_propulsion"
-    _check_against_casadi(tr, ocp.limits, 1.75, 1.0, 2.0)
+    _check_against_casadi(tr, ocp._point_dynamics(), ocp.limits, 1.75, 1.0, 2.0)
 
 
-def _check_against_casadi(tr, limits, gear, speed, slope):
-    mx_nlp, opts = compiled_nlp(tr)
+def _check_against_casadi(tr, points, limits, gear, speed, slope):
+    """The compiled NLP of ``tr`` (its dynamics in the per-point form ``points``, the EMA spline
+    by cell polynomials) against CasADi's derivatives of ``tr.nlp`` (the B-spline itself)."""
+    mx_nlp, opts = compiled_nlp(tr, points)
     ref = ca.nlpsol("reference", "ipopt", tr.nlp, {"ipopt.print_level": 0, "print_time": False})
     p = [speed, np.radians(slope)]
     rng = np.random.default_rng(7)
@@ -64,6 +66,6 @@ def _close(a, b, rel: float) -> None:
 def test_trapezoidal_keeps_casadi_derivatives():
     ocp = LeverOCP(configuration("B2"), shipped_surface("B2"), nodes=11, scheme="trapezoidal")
     with pytest.raises(ValueError, match="Hermite-Simpson"):
-        compiled_nlp(ocp.transcription)
+        compiled_nlp(ocp.transcription, ocp._point_dynamics())
     sol = ocp.solve(0.1, 0.0, 1.0)
     assert sol.success

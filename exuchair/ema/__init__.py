@@ -23,6 +23,7 @@ import casadi as ca
 import numpy as np
 
 from exuchair import DATA_DIR
+from exuchair.ema.cells import EMACells
 from exuchair.fileio import FileFormatError, load_npz, save_npz
 from exuchair.size_limits import EMA_AXIS_POINTS
 
@@ -101,19 +102,28 @@ class EMASurface:
 
     # ---- evaluation
     @cached_property
-    def casadi(self) -> ca.Function:
-        """CasADi function (gamma, gamma_dot) -> (tau_ago_max, tau_ant_max), built once."""
+    def spline(self) -> ca.Function:
+        """The cubic B-spline interpolant [gamma, gamma_dot] -> [tau_ago_max, tau_ant_max], unclamped."""
         grid = [self.gamma.tolist(), self.gamma_dot.tolist()]
         # One interpolant with two outputs (one call node instead of two in the NLP); CasADi
         # wants the output index fastest, then the first grid index.
         values = np.stack([self.tau_ago, self.tau_ant]).ravel(order="F")
-        spline = ca.interpolant("tau_max", "bspline", grid, values.tolist())
+        return ca.interpolant("tau_max", "bspline", grid, values.tolist())
+
+    @cached_property
+    def casadi(self) -> ca.Function:
+        """CasADi function (gamma, gamma_dot) -> (tau_ago_max, tau_ant_max), built once."""
         g, gd = ca.SX.sym("gamma"), ca.SX.sym("gamma_dot")
         x = ca.vertcat(ca.fmin(ca.fmax(g, self.gamma[0]), self.gamma[-1]),
                        ca.fmin(ca.fmax(gd, self.gamma_dot[0]), self.gamma_dot[-1]))
-        out = spline(x)
+        out = self.spline(x)
         return ca.Function("ema_tau_max", [g, gd], [out[0], out[1]],
                            ["gamma", "gamma_dot"], ["tau_ago_max", "tau_ant_max"])
+
+    @cached_property
+    def cells(self) -> EMACells:
+        """The same spline as one bicubic polynomial per grid cell (``exuchair.ema.cells``)."""
+        return EMACells.of_spline(self.spline, self.gamma, self.gamma_dot)
 
     def evaluate(self, gamma, gamma_dot) -> tuple[np.ndarray, np.ndarray]:
         """Maximal agonist and antagonist torques [N m] at arbitrary points (numpy)."""
