@@ -15,6 +15,7 @@ from bisect import bisect_right
 import numpy as np
 
 from exuchair.ema import EMASurface
+from exuchair.ema.cells import hermite_cells, not_a_knot_slopes
 from exuchair.result import Result
 
 
@@ -112,20 +113,19 @@ class FastSurface:
     CasADi's ``bspline`` interpolant of gridded data is the tensor-product not-a-knot cubic
     spline, which is unique; here it is built from its nodal slopes (``not_a_knot_slopes`` along
     each axis, agreement with CasADi ~1e-9 N m, see tests), stored as one bicubic polynomial per
-    grid cell, expanded about the cell centre, and evaluated by Horner's rule with the same
-    clamping to the grid as ``EMASurface.casadi``: ~2 us a call instead of ~12 us for the CasADi
-    function, and no scipy to import.
+    grid cell (``exuchair.ema.cells.hermite_cells``, as the OCP's compiled derivatives store it)
+    and evaluated by Horner's rule with the same clamping to the grid as ``EMASurface.casadi``:
+    ~2 us a call instead of ~12 us for the CasADi function, and no scipy to import.
     """
 
     def __init__(self, ema: EMASurface):
         g, gd = ema.gamma, ema.gamma_dot
         self.g, self.gd = g.tolist(), gd.tolist()
-        gm, gdm = 0.5 * (g[:-1] + g[1:]), 0.5 * (gd[:-1] + gd[1:])
-        hg, hgd = np.diff(g), np.diff(gd)
-        self.gm, self.gdm = gm.tolist(), gdm.tolist()
-        self.ig, self.igd = (1.0 / hg).tolist(), (1.0 / hgd).tolist()
-        # Each cell's bicubic in offsets s, t in [-1/2, 1/2] from the cell centre per cell width.
-        self.coef = [_cell_polynomials(g, gd, tab).tolist() for tab in (ema.tau_ago, ema.tau_ant)]
+        self.ig, self.igd = (1.0 / np.diff(g)).tolist(), (1.0 / np.diff(gd)).tolist()
+        Dg, Dgd = not_a_knot_slopes(g), not_a_knot_slopes(gd)
+        # per torque and cell (i, j): the coefficients [p][q] of s^p t^q from the cell's lower corner
+        self.coef = [np.moveaxis(hermite_cells(g, gd, tab, Dg @ tab, tab @ Dgd.T, Dg @ tab @ Dgd.T),
+                                 (0, 1), (2, 3)).tolist() for tab in (ema.tau_ago, ema.tau_ant)]
 
     def __call__(self, gamma: float, gamma_dot: float) -> tuple[float, float]:
         """(tau_ago_max, tau_ant_max) [N m] at one point."""
@@ -134,7 +134,7 @@ class FastSurface:
         y = min(max(gamma_dot, gd[0]), gd[-1])
         i = min(bisect_right(g, x) - 1, len(g) - 2)
         j = min(bisect_right(gd, y) - 1, len(gd) - 2)
-        s, t = (x - self.gm[i]) * self.ig[i], (y - self.gdm[j]) * self.igd[j]
+        s, t = (x - g[i]) * self.ig[i], (y - gd[j]) * self.igd[j]
         out = []
         for c in self.coef:
             cij = c[i][j]
@@ -143,51 +143,3 @@ class FastSurface:
                 acc = acc * s + (row[0] + t * (row[1] + t * (row[2] + t * row[3])))
             out.append(acc)
         return out[0], out[1]
-
-
-def _cell_polynomials(g: np.ndarray, gd: np.ndarray, tab: np.ndarray) -> np.ndarray:
-    """Coefficients (cells_g, cells_gd, 4, 4) of s^p t^q of the tensor not-a-knot spline through
-    ``tab`` on each grid cell (s, t: offsets from the cell centre per cell width): the bicubic
-    Hermite interpolant of the corner values and the spline's nodal slopes."""
-    Dg, Dgd = not_a_knot_slopes(g), not_a_knot_slopes(gd)
-    Fgd = tab @ Dgd.T
-    # corner data (n, m, kind in gamma, kind in gamma_dot); kinds: value, slope
-    corners = np.stack([np.stack([tab, Fgd], -1), np.stack([Dg @ tab, Dg @ Fgd], -1)], -2)
-    P, Q = _hermite_power(np.diff(g)), _hermite_power(np.diff(gd))  # (cells, power, end, kind)
-    n, m = P.shape[0], Q.shape[0]
-    C = sum(np.einsum("ipk,jql,ijkl->ijpq", P[:, :, a], Q[:, :, b], corners[a:a + n, b:b + m])
-            for a in range(2) for b in range(2))  # powers of u = s + 1/2, w = t + 1/2
-    to_centre = np.array([[1.0, 0.5, 0.25, 0.125], [0.0, 1.0, 1.0, 0.75], [0.0, 0.0, 1.0, 1.5],
-                          [0.0, 0.0, 0.0, 1.0]])  # u^p = sum_a binom(p, a) (1/2)^(p-a) s^a
-    return np.einsum("ap,ijpq,bq->ijab", to_centre, C, to_centre)
-
-
-def _hermite_power(h: np.ndarray) -> np.ndarray:
-    """Cubic Hermite basis in powers of u in [0, 1] for intervals of lengths h: (cells, 4, 2, 2)
-    = (power of u, left/right end, value/slope)."""
-    B = np.zeros((h.size, 4, 2, 2))
-    B[:, :, 0, 0] = [1.0, 0.0, -3.0, 2.0]  # value at the left end
-    B[:, :, 1, 0] = [0.0, 0.0, 3.0, -2.0]
-    B[:, :, 0, 1] = np.outer(h, [0.0, 1.0, -2.0, 1.0])  # slope at the left end (d/dx = d/du / h)
-    B[:, :, 1, 1] = np.outer(h, [0.0, 0.0, -1.0, 1.0])
-    return B
-
-
-def not_a_knot_slopes(x: np.ndarray) -> np.ndarray:
-    """Matrix D with D @ y = the nodal slopes of the not-a-knot cubic spline through (x, y)."""
-    n = x.size
-    h = np.diff(x)
-    A, R = np.zeros((n, n)), np.zeros((n, n))
-    for i in range(1, n - 1):  # continuity of the second derivative at interior nodes
-        A[i, i - 1:i + 2] = [h[i], 2.0 * (h[i - 1] + h[i]), h[i - 1]]
-        R[i, i - 1:i + 2] = 3.0 * np.array([-h[i] / h[i - 1], h[i] / h[i - 1] - h[i - 1] / h[i],
-                                            h[i - 1] / h[i]])
-    # not-a-knot: the third derivative is continuous at the second and the last-but-one node
-    s0, s1 = h[0] + h[1], h[-1] + h[-2]
-    A[0, :2] = [h[1], s0]
-    R[0, :3] = np.array([-(h[0] + 2 * s0) * h[1] / h[0], (h[0] + 2 * s0) * h[1] / h[0] - h[0] ** 2 / h[1],
-                         h[0] ** 2 / h[1]]) / s0
-    A[-1, -2:] = [s1, h[-2]]
-    R[-1, -3:] = np.array([-h[-1] ** 2 / h[-2], h[-1] ** 2 / h[-2] - (2 * s1 + h[-1]) * h[-2] / h[-1],
-                           (2 * s1 + h[-1]) * h[-2] / h[-1]]) / s1
-    return np.linalg.solve(A, R)

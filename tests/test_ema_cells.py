@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from exuchair.ema import EMASurface, shipped_surface
-from exuchair.ema.cells import CELL_SIZE, EMACells
+from exuchair.ema.cells import CELL_SIZE, EMACells, not_a_knot_slopes
 
 
 def _cell_and_spline(surface: EMASurface, gamma: np.ndarray, gamma_dot: np.ndarray):
@@ -104,3 +104,14 @@ def test_lookup_clamps_to_the_edge_cells():
     np.testing.assert_array_equal(c[0], [s.gamma[0], s.gamma[0], s.gamma[-2], s.gamma[-2]])
     np.testing.assert_array_equal(c[1], [s.gamma_dot[-2], s.gamma_dot[0], s.gamma_dot[-2], s.gamma_dot[0]])
     assert isinstance(s.cells, EMACells) and s.cells.table.shape == (CELL_SIZE, 34 * 48)
+
+
+def test_not_a_knot_slopes_match_scipy():
+    """The nodal slopes the replay's FastSurface builds its cells from are those of scipy's
+    not-a-knot spline (an independent implementation) on an uneven grid."""
+    scipy_interpolate = pytest.importorskip("scipy.interpolate")
+    rng = np.random.default_rng(5)
+    x = np.cumsum(rng.uniform(0.05, 0.3, 20))
+    y = rng.normal(size=(20, 3))
+    ref = scipy_interpolate.CubicSpline(x, y, bc_type="not-a-knot")(x, 1)
+    np.testing.assert_allclose(not_a_knot_slopes(x) @ y, ref, rtol=0, atol=1e-11)

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from exuchair.ema import EMASurface
-from exuchair.excitation import Activations, FastSurface, not_a_knot_slopes
+from exuchair.excitation import Activations, FastSurface
 from exuchair.result import Result
 from validation.reference import forward_result
 
@@ -38,14 +38,3 @@ def test_fast_surface_equals_casadi_bspline():
     got = np.array([fast(a, b) for a, b in zip(pg, pgd, strict=True)])
     assert np.max(np.abs(got[:, 0] - ago)) < 1e-9 * 80
     assert np.max(np.abs(got[:, 1] - ant)) < 1e-9 * 80
-
-
-def test_not_a_knot_slopes_match_scipy():
-    """The nodal slopes FastSurface builds its cells from are those of scipy's not-a-knot spline
-    (an independent implementation) on an uneven grid."""
-    scipy_interpolate = pytest.importorskip("scipy.interpolate")
-    rng = np.random.default_rng(5)
-    x = np.cumsum(rng.uniform(0.05, 0.3, 20))
-    y = rng.normal(size=(20, 3))
-    ref = scipy_interpolate.CubicSpline(x, y, bc_type="not-a-knot")(x, 1)
-    np.testing.assert_allclose(not_a_knot_slopes(x) @ y, ref, rtol=0, atol=1e-11)

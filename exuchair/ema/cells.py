@@ -5,7 +5,10 @@ The surface's cubic B-spline (``EMASurface.casadi``) is a bicubic polynomial on 
 t = (gamma_dot - d0) / dd in [0, 1], it is P(s, t) = sum_ij A_ij s^i t^j, and A follows from the
 value, the two first derivatives and the cross derivative at the four corners (bicubic Hermite
 interpolation, exact for a bicubic; all four are continuous across cells for a C2 spline):
-A = M F M^T with the 1-D Hermite matrix M.
+A = M F M^T with the 1-D Hermite matrix M (``hermite_cells``). ``EMACells`` takes the corner data
+from CasADi's spline itself, so the OCP's cells equal it to round-off; the replay's pure-Python
+``exuchair.excitation.FastSurface`` takes them from the not-a-knot spline's nodal slopes
+(``not_a_knot_slopes``), without CasADi, to about 1e-9 N m.
 
 Evaluated this way a point costs a few dozen multiplications and its derivatives follow by
 CasADi's AD of the polynomial, where CasADi's own B-spline evaluates a de Boor recursion for the
@@ -54,14 +57,7 @@ class EMACells:
         origin = (gamma[:-1, None], gamma_dot[None, :-1], 1 / dg, 1 / dd)
         columns = [np.broadcast_to(v, (ng, nd)) for v in origin]
         for k in range(2):
-            # F[m, n] per cell: m = value at s = 0, 1, then d/ds at 0, 1 (scaled to the cell); n in t
-            F = np.empty((4, 4, ng, nd))
-            for a in (0, 1):
-                for b in (0, 1):
-                    corner = (k, slice(a, ng + a), slice(b, nd + b))
-                    F[a, b], F[2 + a, b] = f[corner], fg[corner] * dg
-                    F[a, 2 + b], F[2 + a, 2 + b] = fd[corner] * dd, fgd[corner] * dg * dd
-            A = np.einsum("im,mnab,jn->ijab", HERMITE, F, HERMITE)  # A = M F M^T
+            A = hermite_cells(gamma, gamma_dot, f[k], fg[k], fd[k], fgd[k])
             columns += list(A.reshape(16, ng, nd))  # row 4 i + j: the coefficient of s^i t^j
         table = np.stack([c.ravel(order="F") for c in columns])  # cell (i, j) -> column i + ng j
         return EMACells(np.asarray(gamma, float), np.asarray(gamma_dot, float), table)
@@ -94,3 +90,40 @@ class EMACells:
             rows = [((a[4 * i + 3] * t + a[4 * i + 2]) * t + a[4 * i + 1]) * t + a[4 * i] for i in range(4)]
             out.append(((rows[3] * s + rows[2]) * s + rows[1]) * s + rows[0])  # Horner in t, then s
         return out[0], out[1]
+
+
+def hermite_cells(gamma: np.ndarray, gamma_dot: np.ndarray, f: np.ndarray, fg: np.ndarray,
+                  fd: np.ndarray, fgd: np.ndarray) -> np.ndarray:
+    """Coefficients A[i, j, cell_g, cell_gd] of s^i t^j (s, t in [0, 1] from each cell's lower
+    corner) of the bicubic Hermite interpolant of nodal values f and slopes fg = df/dgamma,
+    fd = df/dgamma_dot, fgd = d2f/dgamma dgamma_dot, each (gamma.size, gamma_dot.size)."""
+    ng, nd = gamma.size - 1, gamma_dot.size - 1
+    dg, dd = np.diff(gamma)[:, None], np.diff(gamma_dot)[None, :]
+    # F[m, n] per cell: m = value at s = 0, 1, then d/ds at 0, 1 (scaled to the cell); n in t
+    F = np.empty((4, 4, ng, nd))
+    for a in (0, 1):
+        for b in (0, 1):
+            corner = (slice(a, ng + a), slice(b, nd + b))
+            F[a, b], F[2 + a, b] = f[corner], fg[corner] * dg
+            F[a, 2 + b], F[2 + a, 2 + b] = fd[corner] * dd, fgd[corner] * dg * dd
+    return np.einsum("im,mnab,jn->ijab", HERMITE, F, HERMITE)  # A = M F M^T
+
+
+def not_a_knot_slopes(x: np.ndarray) -> np.ndarray:
+    """Matrix D with D @ y = the nodal slopes of the not-a-knot cubic spline through (x, y)."""
+    n = x.size
+    h = np.diff(x)
+    A, R = np.zeros((n, n)), np.zeros((n, n))
+    for i in range(1, n - 1):  # continuity of the second derivative at interior nodes
+        A[i, i - 1:i + 2] = [h[i], 2.0 * (h[i - 1] + h[i]), h[i - 1]]
+        R[i, i - 1:i + 2] = 3.0 * np.array([-h[i] / h[i - 1], h[i] / h[i - 1] - h[i - 1] / h[i],
+                                            h[i - 1] / h[i]])
+    # not-a-knot: the third derivative is continuous at the second and the last-but-one node
+    s0, s1 = h[0] + h[1], h[-1] + h[-2]
+    A[0, :2] = [h[1], s0]
+    R[0, :3] = np.array([-(h[0] + 2 * s0) * h[1] / h[0], (h[0] + 2 * s0) * h[1] / h[0] - h[0] ** 2 / h[1],
+                         h[0] ** 2 / h[1]]) / s0
+    A[-1, -2:] = [s1, h[-2]]
+    R[-1, -3:] = np.array([-h[-1] ** 2 / h[-2], h[-1] ** 2 / h[-2] - (2 * s1 + h[-1]) * h[-2] / h[-1],
+                           (2 * s1 + h[-1]) * h[-2] / h[-1]]) / s1
+    return np.linalg.solve(A, R)
