@@ -179,9 +179,7 @@ class LeverOCP:
         c = [ca.SX.sym("c", CELL_SIZE)] if cells else []
 
         def torque(aa, an, g, gd):  # Eqs. 10-11
-            if not cells:
-                return ema.torque(aa, an, g, gd)
-            ago, ant = ema.cells.torque_max(c[0], g, gd)
+            ago, ant = ema.cells.torque_max(c[0], g, gd) if cells else ema.casadi(g, gd)
             return aa * ago + an * ant
 
         x1 = ca.SX.sym("x1", NX1)

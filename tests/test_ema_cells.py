@@ -10,12 +10,17 @@ from exuchair.ema import EMASurface, shipped_surface
 from exuchair.ema.cells import CELL_SIZE, EMACells, not_a_knot_slopes
 
 
+def _looked_up(surface: EMASurface, gamma: np.ndarray, gamma_dot: np.ndarray) -> np.ndarray:
+    """The cell coefficient columns ``EMACells.lookup`` gives for the points (CELL_SIZE x n)."""
+    G, D = ca.MX.sym("g", 1, gamma.size), ca.MX.sym("d", 1, gamma.size)
+    return np.asarray(ca.Function("look", [G, D], [surface.cells.lookup(G, D)])(gamma[None], gamma_dot[None]))
+
+
 def _cell_and_spline(surface: EMASurface, gamma: np.ndarray, gamma_dot: np.ndarray):
     """At each point: (value, gradient, Hessians) of both torques from the cells and from the
     surface's own CasADi function, stacked per point."""
     n = gamma.size
-    G, D = ca.MX.sym("g", 1, n), ca.MX.sym("d", 1, n)
-    c = np.asarray(ca.Function("look", [G, D], [surface.cells.lookup(G, D)])(gamma[None], gamma_dot[None]))
+    c = _looked_up(surface, gamma, gamma_dot)
     x, cs = ca.SX.sym("x", 2), ca.SX.sym("c", CELL_SIZE)
 
     def derivatives(ago, ant):
@@ -99,8 +104,7 @@ def test_lookup_clamps_to_the_edge_cells():
     s = shipped_surface("B2")
     x = np.array([s.gamma[0] - 1.0, s.gamma[0], s.gamma[-1], s.gamma[-1] + 1.0])
     y = np.array([s.gamma_dot[-1] + 3.0, s.gamma_dot[0], s.gamma_dot[-1], s.gamma_dot[0] - 3.0])
-    G, D = ca.MX.sym("g", 1, 4), ca.MX.sym("d", 1, 4)
-    c = np.asarray(ca.Function("look", [G, D], [s.cells.lookup(G, D)])(x[None], y[None]))
+    c = _looked_up(s, x, y)
     np.testing.assert_array_equal(c[0], [s.gamma[0], s.gamma[0], s.gamma[-2], s.gamma[-2]])
     np.testing.assert_array_equal(c[1], [s.gamma_dot[-2], s.gamma_dot[0], s.gamma_dot[-2], s.gamma_dot[0]])
     assert isinstance(s.cells, EMACells) and s.cells.table.shape == (CELL_SIZE, 34 * 48)
