@@ -30,7 +30,8 @@ class KinematicsError(ValueError):
 class Geometry:
     """The four-bar's link data [m]: shoulder at the origin, pivot position, lever arm L,
     upper-arm and forearm (to grip) lengths, and the CoM distances from each link's
-    proximal joint (shoulder, elbow, pivot)."""
+    proximal joint (shoulder, elbow, pivot); floats, or CasADi symbols in the parametric
+    dynamics (``exuchair.dynamics.Mechanics``)."""
 
     pivot: tuple[float, float]
     hand: float

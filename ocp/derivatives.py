@@ -9,8 +9,10 @@ f linearly through h = T / (N - 1). So the Lagrangian Hessian is
 
 with z_p = A_p x and w_p = d(lam^T g)/d f(z_p) per unit h. The per-point functions (Hessian of
 w.f with its gradient; f with its Jacobian; f) are small: they are mapped over the points,
-code-generated to C and compiled once with gcc (on-disk cache keyed by a hash of the code, so a
-configuration compiles once per machine), while the linear and bilinear rest of the NLP is
+code-generated to C and compiled with gcc (on-disk cache keyed by a hash of the code). They take
+the configuration's numbers (``LeverOCP.point_values``) and EMA cells as inputs, so their code is
+the same for every configuration and compiles once per machine and mesh (a test compares the
+code), while the linear and bilinear rest of the NLP is
 assembled symbolically from a copy of g in which every f(z_p) is a placeholder (the defect
 blocks of ``ocp.transcription``, found by name), so no index bookkeeping is written by hand.
 The per-point functions evaluate the EMA spline from its grid cell's bicubic polynomial, whose
@@ -26,10 +28,13 @@ CasADi's virtual machine (still about 1.5x faster than the inlined graph).
 
 from __future__ import annotations
 
+import fcntl
 import hashlib
 import os
 import shutil
 import subprocess
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import NamedTuple
 
@@ -46,71 +51,98 @@ def cache_dir() -> Path:
     return Path(os.environ.get("EXUCHAIR_JIT_CACHE", Path.home() / ".cache" / "exuchair" / "jit"))
 
 
+@contextmanager
+def _compile_lock(cache: Path) -> Iterator[None]:
+    """Hold the cache's compile lock (flock: released when its process ends, even killed)."""
+    fd = os.open(cache / "compile.lock", os.O_RDWR | os.O_CREAT, 0o666)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX)
+        yield
+    finally:
+        os.close(fd)
+
+
 def compile_functions(funcs: list[ca.Function], prefix: str) -> list[ca.Function]:
     """Compile each function to a shared library (in parallel, cached by code hash) and load it;
-    without gcc the functions are returned as they are."""
+    without gcc the functions are returned as they are. Processes that miss libraries compile one
+    at a time: the study's workers start on different configurations with the same code, and the
+    second then loads what the first compiled."""
     gcc = shutil.which("gcc")
     if gcc is None:
         return list(funcs)
     cache = cache_dir()
     cache.mkdir(parents=True, exist_ok=True)
-    jobs, libs = [], []
-    for f in funcs:
-        cg = ca.CodeGenerator(f"{f.name()}.c", {"with_header": False})
-        cg.add(f)
-        code = cg.dump()
-        key = hashlib.sha1((code + " ".join(COMPILE_FLAGS) + ca.__version__).encode()).hexdigest()[:16]
-        so = cache / f"{prefix}_{f.name()}_{key}.so"
-        libs.append(so)
-        if not so.exists():  # per-process temporary names: parallel workers may race, rename is atomic
-            src, tmp = so.with_suffix(f".{os.getpid()}.c"), so.with_suffix(f".{os.getpid()}.tmp")
-            src.write_text(code)
-            cmd = [gcc, *COMPILE_FLAGS, "-shared", "-fPIC", "-o", str(tmp), str(src), "-lm"]
-            jobs.append((subprocess.Popen(cmd, stderr=subprocess.PIPE), src, tmp, so))
-    for proc, src, tmp, so in jobs:
+    jobs = [library(f, prefix) for f in funcs]
+    if not all(so.exists() for _, so in jobs):
+        with _compile_lock(cache):
+            _compile([(code, so) for code, so in jobs if not so.exists()], gcc)
+    return [ca.external(f.name(), str(so)) for f, (_, so) in zip(funcs, jobs, strict=True)]
+
+
+def library(f: ca.Function, prefix: str) -> tuple[str, Path]:
+    """The C code of ``f`` and the cached library it compiles to (named by a hash of the code,
+    the flags and CasADi's version)."""
+    cg = ca.CodeGenerator(f"{f.name()}.c", {"with_header": False})
+    cg.add(f)
+    code = cg.dump()
+    key = hashlib.sha1((code + " ".join(COMPILE_FLAGS) + ca.__version__).encode()).hexdigest()[:16]
+    return code, cache_dir() / f"{prefix}_{f.name()}_{key}.so"
+
+
+def _compile(jobs: list[tuple[str, Path]], gcc: str) -> None:
+    """gcc of each (code, library), all at once; a library appears complete or not at all."""
+    running = []
+    for code, so in jobs:  # per-process temporary names, renamed when done
+        src, tmp = so.with_suffix(f".{os.getpid()}.c"), so.with_suffix(f".{os.getpid()}.tmp")
+        src.write_text(code)
+        cmd = [gcc, *COMPILE_FLAGS, "-shared", "-fPIC", "-o", str(tmp), str(src), "-lm"]
+        running.append((subprocess.Popen(cmd, stderr=subprocess.PIPE), src, tmp, so))
+    for proc, src, tmp, so in running:
         _, err = proc.communicate()
         src.unlink(missing_ok=True)
         if proc.returncode != 0:
             raise RuntimeError(f"gcc failed for {so.name}: {err.decode(errors='replace')[:200]}")
         os.replace(tmp, so)
-    return [ca.external(f.name(), str(so)) for f, so in zip(funcs, libs, strict=True)]
 
 
 class PointDynamics(NamedTuple):
-    """The phase dynamics xdot = f(x, u, gear, phi, c) with the EMA spline given at each point by
-    its cell's coefficients c (``exuchair.ema.cells``), and the cells that ``lookup`` them."""
+    """The phase dynamics xdot = f(x, u, gear, phi, c, m) with the EMA spline given at each point
+    by its cell's coefficients c (``exuchair.ema.cells``) and the model's numbers by m, the
+    cells that ``lookup`` c and the values of m (``LeverOCP.point_values``)."""
 
     f1: ca.Function  # propulsion (Eq. 4 with Eqs. 10-13)
     f2: ca.Function  # recovery (Eq. 5 with Eqs. 10-13)
     cells: EMACells
+    values: list[float]
 
 
 def _point_functions(f: ca.Function, nx: int, nu: int, with_gear: bool, tag: str):
     """Per-point Hessian (lower triangle) and gradient of w.f, f with its Jacobian, and f; each
-    takes the point's EMA cell coefficients c as its last input."""
+    takes the point's EMA cell coefficients c and the model's numbers m as its last inputs."""
     nz = nx + nu + (1 if with_gear else 0)
     z, w, phi, c = ca.SX.sym("z", nz), ca.SX.sym("w", nx), ca.SX.sym("phi"), ca.SX.sym("c", CELL_SIZE)
+    m = ca.SX.sym("m", f.size1_in(5))
     if not with_gear:  # the recovery dynamics take the gear as an argument but must not use it
         gear = ca.SX.sym("gear")
-        if ca.depends_on(f(z[:nx], z[nx:nx + nu], gear, phi, c), gear):
+        if ca.depends_on(f(z[:nx], z[nx:nx + nu], gear, phi, c, m), gear):
             raise ValueError(f"{f.name()} depends on the gear: add it to the point variables")
-    fz = f(z[:nx], z[nx:nx + nu], z[nz - 1] if with_gear else 0.0, phi, c)
+    fz = f(z[:nx], z[nx:nx + nu], z[nz - 1] if with_gear else 0.0, phi, c, m)
     H, G = ca.hessian(ca.dot(w, fz), z)
     H, G, J = ca.sparsify(ca.tril(H)), ca.sparsify(G), ca.sparsify(ca.jacobian(fz, z))
-    hf = ca.Function(f"hf_{tag}", [z, w, phi, c], ca.cse([H, G]))
-    jf = ca.Function(f"jf_{tag}", [z, phi, c], ca.cse([fz, J]))
-    ff = ca.Function(f"ff_{tag}", [z, phi, c], [fz])
+    hf = ca.Function(f"hf_{tag}", [z, w, phi, c, m], ca.cse([H, G]))
+    jf = ca.Function(f"jf_{tag}", [z, phi, c, m], ca.cse([fz, J]))
+    ff = ca.Function(f"ff_{tag}", [z, phi, c, m], [fz])
     return hf, jf, ff, nz
 
 
 class _PointFunctions(NamedTuple):
     """The compiled per-point functions of both phases, mapped over the 2N - 1 points of a phase."""
 
-    hf1: ca.Function  # (z, w, phi, c) -> lower Hessian and gradient of w.f, propulsion
+    hf1: ca.Function  # (z, w, phi, c, m) -> lower Hessian and gradient of w.f, propulsion
     hf2: ca.Function
-    jf1: ca.Function  # (z, phi, c) -> f and its Jacobian
+    jf1: ca.Function  # (z, phi, c, m) -> f and its Jacobian
     jf2: ca.Function
-    ff1: ca.Function  # (z, phi, c) -> f
+    ff1: ca.Function  # (z, phi, c, m) -> f
     ff2: ca.Function
     nz1: int  # variables per point: state, control (and the gear in propulsion)
     nz2: int
@@ -211,15 +243,16 @@ def compiled_nlp(tr: Transcription, points: PointDynamics) -> tuple[dict, dict]:
     def cells(z):  # each point's EMA cell coefficients, from its gamma and gamma_dot (rows 0, 1)
         return points.cells.lookup(z[0, :], z[1, :])
 
+    m = ca.DM(points.values)  # the same for every point: broadcast by the mapped functions
     z1, z2, w1, w2 = prep(x, lgm)
-    H1, G1 = pf.hf1(z1, w1, p[1], cells(z1))
-    H2, G2 = pf.hf2(z2, w2, p[1], cells(z2))
+    H1, G1 = pf.hf1(z1, w1, p[1], cells(z1), m)
+    H2, G2 = pf.hf2(z2, w2, p[1], cells(z2), m)
     i1, i2 = L.start("T1"), L.start("T2")
     hess = asm_hess(x, p, lf, lgm, H1, G1, H2, G2, x[i1] / (n - 1), x[i2] / (n - 1))
     z1, z2, _, _ = prep(x, ca.DM.zeros(lam_g.numel()))
     c1, c2 = cells(z1), cells(z2)
-    F1, J1 = pf.jf1(z1, p[1], c1)
-    F2, J2 = pf.jf2(z2, p[1], c2)
+    F1, J1 = pf.jf1(z1, p[1], c1, m)
+    F2, J2 = pf.jf2(z2, p[1], c2, m)
     gg, jj = asm_jac(x, p, F1, J1, F2, J2)
     objective = ca.Function("objective", [xs, nlp["p"]], [nlp["f"], ca.gradient(nlp["f"], xs)])
     f_x, grad_x = objective(x, p)
@@ -230,5 +263,5 @@ def compiled_nlp(tr: Transcription, points: PointDynamics) -> tuple[dict, dict]:
         "grad_f": ca.Function("nlp_grad_f", [x, p], [f_x, grad_x], ["x", "p"], ["f", "grad_f_x"]),
         "calc_lam_p": False, "no_nlp_grad": True,
     }
-    mx_nlp = {"x": x, "p": p, "f": f_x, "g": asm_g(x, p, pf.ff1(z1, p[1], c1), pf.ff2(z2, p[1], c2))}
+    mx_nlp = {"x": x, "p": p, "f": f_x, "g": asm_g(x, p, pf.ff1(z1, p[1], c1, m), pf.ff2(z2, p[1], c2, m))}
     return mx_nlp, options

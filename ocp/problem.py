@@ -35,9 +35,9 @@ import casadi as ca
 import numpy as np
 
 from exuchair import interrupt
-from exuchair.dynamics import dynamics
+from exuchair.dynamics import Mechanics, dynamics, parametric_dynamics
 from exuchair.ema import EMASurface, activation_rate
-from exuchair.ema.cells import CELL_SIZE
+from exuchair.ema.cells import CELL_SIZE, EMACells
 from exuchair.kinematics import fourbar
 from exuchair.params import MIN_NODES, Params
 from ocp.collocation import SCHEMES
@@ -169,36 +169,51 @@ class LeverOCP:
 
     def _phase_functions(self, cells: bool = False) -> tuple[ca.Function, ca.Function]:
         """xdot = f(x, u, gear, phi) of propulsion (Eq. 4) and recovery (Eq. 5), with the EMA
-        torques (Eqs. 10-11) and activation dynamics (Eqs. 12-13). With ``cells``, f(x, u, gear,
-        phi, c) takes the EMA spline's cell coefficients at the point (``exuchair.ema.cells``):
-        the same dynamics, the form the compiled derivatives evaluate (``ocp.derivatives``)."""
-        p, dyn, ema = self.params, dynamics(self.params), self.ema
-        ta, td = p.activation.t_act, p.activation.t_deact
+        torques (Eqs. 10-11) and activation dynamics (Eqs. 12-13). With ``cells``, the form the
+        compiled derivatives evaluate (``ocp.derivatives``), f(x, u, gear, phi, c, m): the EMA
+        spline's cell coefficients c at the point (``exuchair.ema.cells``) and the model's
+        numbers m (``point_values``) are inputs, so its code is the same for every configuration."""
+        if cells:
+            dyn = parametric_dynamics()
+            m = ca.SX.sym("m", len(self.point_values()))
+            c, extra = ca.SX.sym("c", CELL_SIZE), [m[:-2]]  # the mechanics, then t_act, t_deact
+            ta, td = m[-2], m[-1]
+        else:
+            dyn, extra, c, m = dynamics(self.params), [], None, None
+            ta, td = self.params.activation.t_act, self.params.activation.t_deact
         u = ca.SX.sym("u", NU)
         gear, phi = ca.SX.sym("gear"), ca.SX.sym("phi")
-        c = [ca.SX.sym("c", CELL_SIZE)] if cells else []
 
         def torque(aa, an, g, gd):  # Eqs. 10-11
-            ago, ant = ema.cells.torque_max(c[0], g, gd) if cells else ema.casadi(g, gd)
+            ago, ant = EMACells.torque_max(c, g, gd) if cells else self.ema.casadi(g, gd)
             return aa * ago + an * ant
 
+        def rates(aa, an):  # Eqs. 12-13
+            return activation_rate(u[0], aa, ta, td), activation_rate(u[1], an, ta, td)
+
+        inputs = [c, m] if cells else []
         x1 = ca.SX.sym("x1", NX1)
         g, gd, aa, an = x1[0], x1[1], x1[2], x1[3]
-        gdd = dyn.propulsion_accel(g, gd, torque(aa, an, g, gd), gear, phi)  # Eq. 4
-        rhs1 = ca.vertcat(gd, gdd, activation_rate(u[0], aa, ta, td), activation_rate(u[1], an, ta, td))
-        f1 = ca.Function("f_propulsion", [x1, u, gear, phi, *c], [ca.cse(rhs1)])
+        gdd = dyn.propulsion_accel(g, gd, torque(aa, an, g, gd), gear, phi, *extra)  # Eq. 4
+        rhs1 = ca.vertcat(gd, gdd, *rates(aa, an))
+        f1 = ca.Function("f_propulsion", [x1, u, gear, phi, *inputs], [ca.cse(rhs1)])
 
         x2 = ca.SX.sym("x2", NX2)
         g, gd, x, xd, aa, an = (x2[i] for i in range(NX2))
-        qdd = dyn.recovery_accel(ca.vertcat(g, x), ca.vertcat(gd, xd), torque(aa, an, g, gd), phi)  # Eq. 5
-        rhs2 = ca.vertcat(gd, qdd[0], xd, qdd[1],
-                          activation_rate(u[0], aa, ta, td), activation_rate(u[1], an, ta, td))  # Eqs. 12-13
-        f2 = ca.Function("f_recovery", [x2, u, gear, phi, *c], [ca.cse(rhs2)])
+        qdd = dyn.recovery_accel(ca.vertcat(g, x), ca.vertcat(gd, xd), torque(aa, an, g, gd), phi,
+                                 *extra)  # Eq. 5
+        rhs2 = ca.vertcat(gd, qdd[0], xd, qdd[1], *rates(aa, an))
+        f2 = ca.Function("f_recovery", [x2, u, gear, phi, *inputs], [ca.cse(rhs2)])
         return f1, f2
+
+    def point_values(self) -> list[float]:
+        """The numbers m of the per-point dynamics: ``Mechanics`` values, t_act, t_deact [s]."""
+        a = self.params.activation
+        return [*Mechanics.of(self.params).values(), a.t_act, a.t_deact]
 
     def _point_dynamics(self) -> PointDynamics:
         """The phase dynamics in the form the compiled derivatives take (``ocp.derivatives``)."""
-        return PointDynamics(*self._phase_functions(cells=True), self.ema.cells)
+        return PointDynamics(*self._phase_functions(cells=True), self.ema.cells, self.point_values())
 
     def bounds(self, gear: float | str) -> tuple[np.ndarray, np.ndarray]:
         """Variable bounds for a pinned gear ratio or ``"free"`` (Eqs. 15, 23, phase bounds)."""

@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 
-from exuchair.dynamics import Dynamics, dynamics, lagrange
+from exuchair.dynamics import Dynamics, Mechanics, dynamics, lagrange, parametric_dynamics
 from exuchair.kinematics import fourbar
 from exuchair.params import Params, configuration, preset_params
 
@@ -235,6 +235,43 @@ def test_symbolic_accelerations_for_the_ocp() -> None:
     jac = ca.Function("j", [g, gd, tau], [ca.jacobian(d.propulsion_accel(g, gd, tau, 1.75, 0.0), tau)])
     M1 = float(d.propulsion_terms(0.5, 1.0, 1.75, 0.0)[0])
     assert float(jac(0.5, 1.0, 0.0)) == pytest.approx(1.0 / M1, rel=1e-12)
+
+
+FUNCTIONS = ("recovery_terms", "recovery_accel", "recovery_energy", "propulsion_terms",
+             "propulsion_accel", "propulsion_energy")
+
+
+@pytest.mark.parametrize("name", ["B2", "C3", "A0", "paper:B2", "paper:C1"])
+def test_parametric_dynamics_equal_the_built_ones(name: str) -> None:
+    """The parametric form fed a parameter set's Mechanics values computes that set's equations:
+    every function, at random states inside the chain's range, to 1e-12 relative."""
+    p = _case(name)
+    d, pd, values = dynamics(p), parametric_dynamics(), Mechanics.of(p).values()
+    rng = np.random.default_rng(3)
+    for gamma in interior(p, 4):
+        for fn in FUNCTIONS:
+            f = getattr(d, fn)
+            args = [rng.uniform(-1.0, 1.0, f.size1_in(i)) for i in range(f.n_in())]
+            args[0][0] = gamma  # the lever angle (first element of q or gamma)
+            if fn.startswith("propulsion"):
+                args[2] = 1.0 + rng.uniform()  # the gear
+            ref = [np.asarray(v) for v in f.call(args)]
+            got = [np.asarray(v) for v in getattr(pd, fn).call([*args, values])]
+            for a, b in zip(got, ref, strict=True):
+                np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-12 * np.abs(b).max())
+
+
+def test_every_mechanics_number_enters_the_parametric_dynamics() -> None:
+    """Each element of the mechanics vector changes some term of the equations (none is dropped
+    or read twice in place of another: the test above would then fail for some set)."""
+    pd = parametric_dynamics()
+    used = np.zeros(len(Mechanics.of(configuration("B2")).values()), dtype=bool)
+    for fn in ("recovery_terms", "recovery_energy", "propulsion_terms"):
+        f = getattr(pd, fn)
+        ins = f.sx_in()
+        jac = ca.jacobian(ca.vertcat(*[ca.vec(o) for o in f(*ins)]), ins[-1])
+        used |= np.asarray(ca.DM(jac.sparsity(), 1)).any(axis=0)
+    assert used.all(), np.flatnonzero(~used)
 
 
 def test_lagrange_on_a_pendulum() -> None:

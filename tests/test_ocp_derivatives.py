@@ -2,22 +2,48 @@
 
 from __future__ import annotations
 
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
 import casadi as ca
 import numpy as np
 import pytest
 
 from exuchair.ema import shipped_surface
-from exuchair.params import configuration
-from ocp.derivatives import compiled_nlp
+from exuchair.params import configuration, preset_params
+from ocp import derivatives
+from ocp.derivatives import _point_functions, compiled_nlp
 from ocp.guess import initial_guess
 from ocp.problem import LeverOCP
-from ocp.transcription import Constraints, Transcription
+from ocp.transcription import NU, NX1, NX2, Constraints, Transcription
+
+ROOT = Path(__file__).resolve().parents[1]
 
 
 @pytest.mark.parametrize("config, gear, speed, slope", [("B2", 1.75, 1.0, 0.0), ("C2", 1.0, 0.5, 4.0)])
 def test_compiled_derivatives_match_casadi(config, gear, speed, slope):
     ocp = LeverOCP(configuration(config), shipped_surface(config), nodes=11)
     _check_against_casadi(ocp.transcription, ocp._point_dynamics(), ocp.limits, gear, speed, slope)
+
+
+def test_per_point_code_is_the_same_for_every_configuration():
+    """The per-point functions read a configuration's numbers and its EMA surface only as inputs,
+    so their generated C code, which is compiled and cached by its hash, is one for all: B2, C3
+    (no lever mass) and the paper preset's A0 (another surface grid, the lever lumped at the grip)."""
+    codes = set()
+    for params, ema in ((configuration("B2"), shipped_surface("B2")),
+                        (configuration("C3"), shipped_surface("C3")),
+                        (preset_params("paper", "A0"), shipped_surface("A0", "paper"))):
+        points = LeverOCP(params, ema, nodes=11)._point_dynamics()
+        hf1, jf1, ff1, _ = _point_functions(points.f1, NX1, NU, True, "p1")
+        hf2, jf2, ff2, _ = _point_functions(points.f2, NX2, NU, False, "p2")
+        cg = ca.CodeGenerator("points.c", {"with_header": False})
+        for f in (hf1, jf1, ff1, hf2, jf2, ff2):
+            cg.add(f)
+        codes.add(cg.dump())
+    assert len(codes) == 1
 
 
 class Reversed(Transcription):
@@ -69,3 +95,26 @@ def test_trapezoidal_keeps_casadi_derivatives():
         compiled_nlp(ocp.transcription, ocp._point_dynamics())
     sol = ocp.solve(0.1, 0.0, 1.0)
     assert sol.success
+
+
+@pytest.mark.skipif(shutil.which("gcc") is None, reason="no gcc: nothing is compiled")
+def test_a_process_waits_for_the_one_compiling_and_loads_its_library(tmp_path, monkeypatch):
+    """Two processes missing the same library compile it once: the second blocks on the cache's
+    compile lock, then finds the library there (it runs gcc on nothing) and loads it."""
+    code = (
+        "import casadi as ca, ocp.derivatives as d\n"
+        "lock, real = d._compile_lock, d._compile\n"
+        "d._compile_lock = lambda cache: (print('waiting', flush=True), lock(cache))[1]\n"
+        "d._compile = lambda jobs, gcc: (print('jobs', len(jobs), flush=True), real(jobs, gcc))\n"
+        "x = ca.SX.sym('x', 2)\n"
+        "[f] = d.compile_functions([ca.Function('cube', [x], [x ** 3])], 'lock')\n"
+        "print('value', float(f([2.0, 0.0])[0]), flush=True)\n")
+    monkeypatch.setenv("EXUCHAIR_JIT_CACHE", str(tmp_path))
+    with derivatives._compile_lock(tmp_path):
+        proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True, cwd=ROOT)
+        first = proc.stdout.readline().split()
+        x = ca.SX.sym("x", 2)
+        derivatives._compile([derivatives.library(ca.Function("cube", [x], [x ** 3]), "lock")],
+                             shutil.which("gcc"))
+    out, _ = proc.communicate(timeout=60)
+    assert proc.returncode == 0 and first + out.split() == ["waiting", "jobs", "0", "value", "8.0"]

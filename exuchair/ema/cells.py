@@ -16,7 +16,8 @@ value and for every derivative apart (callgrind's per-function counts: about 48 
 instructions of a propulsion point's Hessian block). The OCP's compiled
 derivatives (``ocp.derivatives``) take each point's cell coefficients as an input: ``lookup``
 picks them (a table read, never differentiated: they are constant on a cell) and ``torque_max``
-evaluates the polynomial. Inputs are clamped to the grid as in ``EMASurface.casadi``.
+evaluates the polynomial. Inputs are clamped to the grid as in ``EMASurface.casadi``, by bounds
+the coefficients carry: the code of ``torque_max`` is the same for every surface.
 """
 
 from __future__ import annotations
@@ -30,7 +31,10 @@ import numpy as np
 # 1-D cubic Hermite: coefficients of p(s) = sum_i a_i s^i from [p(0), p(1), p'(0), p'(1)]
 HERMITE = np.array([[1.0, 0.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0],
                     [-3.0, 3.0, -2.0, -1.0], [2.0, -2.0, 1.0, 1.0]])
-ORIGIN = 4  # a cell's coefficient column: g0, d0, 1/dg, 1/dd, then A of tau_ago and of tau_ant (row-major)
+# a cell's coefficient column: g0, d0, 1/dg, 1/dd, the grid's range (gamma from, to, gamma_dot from,
+# to: the clamp, read from the column so that code evaluating it is the same for every surface),
+# then A of tau_ago and of tau_ant (row-major)
+ORIGIN = 8
 CELL_SIZE = ORIGIN + 2 * 16
 
 
@@ -54,7 +58,8 @@ class EMACells:
         f, fg, fd, fgd = (np.asarray(v).reshape(2, ng + 1, nd + 1, order="F")
                           for v in corners(np.vstack([G.ravel(order="F"), D.ravel(order="F")])))
         dg, dd = np.diff(gamma)[:, None], np.diff(gamma_dot)[None, :]
-        origin = (gamma[:-1, None], gamma_dot[None, :-1], 1 / dg, 1 / dd)
+        origin = (gamma[:-1, None], gamma_dot[None, :-1], 1 / dg, 1 / dd,
+                  gamma[0], gamma[-1], gamma_dot[0], gamma_dot[-1])
         columns = [np.broadcast_to(v, (ng, nd)) for v in origin]
         for k in range(2):
             A = hermite_cells(gamma, gamma_dot, f[k], fg[k], fd[k], fgd[k])
@@ -78,11 +83,12 @@ class EMACells:
         j = ca.low(ca.DM(self.gamma_dot), gamma_dot)
         return self._column.map(gamma.numel())(ca.vertcat(i, j) + 0.5)
 
-    def torque_max(self, c, gamma, gamma_dot):
+    @staticmethod
+    def torque_max(c, gamma, gamma_dot):
         """(tau_ago_max, tau_ant_max) [N m] at (gamma [rad], gamma_dot [rad/s]) from the point's cell
         coefficients ``c`` (a CELL_SIZE column, ``lookup``); SX or MX."""
-        g = ca.fmin(ca.fmax(gamma, self.gamma[0]), self.gamma[-1])
-        gd = ca.fmin(ca.fmax(gamma_dot, self.gamma_dot[0]), self.gamma_dot[-1])
+        g = ca.fmin(ca.fmax(gamma, c[4]), c[5])
+        gd = ca.fmin(ca.fmax(gamma_dot, c[6]), c[7])
         s, t = (g - c[0]) * c[2], (gd - c[1]) * c[3]
         out = []
         for k in range(2):
