@@ -121,7 +121,7 @@ def _point_functions(f: ca.Function, nx: int, nu: int, with_gear: bool, tag: str
     takes the point's EMA cell coefficients c and the model's numbers m as its last inputs."""
     nz = nx + nu + (1 if with_gear else 0)
     z, w, phi, c = ca.SX.sym("z", nz), ca.SX.sym("w", nx), ca.SX.sym("phi"), ca.SX.sym("c", CELL_SIZE)
-    m = ca.SX.sym("m", f.size1_in(5))
+    m = ca.SX.sym("m", f.size1_in(f.n_in() - 1))  # the last input
     if not with_gear:  # the recovery dynamics take the gear as an argument but must not use it
         gear = ca.SX.sym("gear")
         if ca.depends_on(f(z[:nx], z[nx:nx + nu], gear, phi, c, m), gear):
