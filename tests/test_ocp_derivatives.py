@@ -30,7 +30,7 @@ def test_compiled_derivatives_match_casadi(config, gear, speed, slope):
 
 def test_per_point_code_is_the_same_for_every_configuration():
     """The per-point functions read a configuration's numbers and its EMA surface only as inputs,
-    so their generated C code, which is compiled and cached by its hash, is one for all: B2, C3
+    so their generated C code (``library``: what is compiled and cached by its hash) is one for all: B2, C3
     (no lever mass) and the paper preset's A0 (another surface grid, the lever lumped at the grip)."""
     codes = set()
     for params, ema in ((configuration("B2"), shipped_surface("B2")),
@@ -39,10 +39,7 @@ def test_per_point_code_is_the_same_for_every_configuration():
         points = LeverOCP(params, ema, nodes=11)._point_dynamics()
         hf1, jf1, ff1, _ = _point_functions(points.f1, NX1, NU, True, "p1")
         hf2, jf2, ff2, _ = _point_functions(points.f2, NX2, NU, False, "p2")
-        cg = ca.CodeGenerator("points.c", {"with_header": False})
-        for f in (hf1, jf1, ff1, hf2, jf2, ff2):
-            cg.add(f)
-        codes.add(cg.dump())
+        codes.add(tuple(derivatives.library(f, "points")[0] for f in (hf1, jf1, ff1, hf2, jf2, ff2)))
     assert len(codes) == 1
 
 
