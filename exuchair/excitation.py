@@ -34,8 +34,8 @@ class Activations:
         act = r.params.activation
         n = int(round(t_end / step))
         n_cyc = int(math.ceil(t_end / r.t2 - 1e-12))
-        kinks = np.concatenate([np.unique(r.t) + k * r.t2 for k in range(n_cyc)])
-        grid = np.unique(np.concatenate([np.arange(n + 1) * step, kinks[kinks < t_end]]))
+        kinks = np.concatenate([_distinct(r.t) + k * r.t2 for k in range(n_cyc)])
+        grid = _distinct(np.concatenate([np.arange(n + 1) * step, kinks[kinks < t_end]]))
         t0, t1 = grid[:-1], grid[1:]
         eps = 1e-11
         frac = np.arange(2 * substeps + 1) / (2 * substeps)  # stage times within each interval
@@ -66,8 +66,9 @@ class Activations:
                     D0[m].append(K[j] * (U[j] - y0))
                     D1[m].append(K[j + 2] * (U[j + 2] - y1))
                     y[m] = y1
-        self.t0, self.h = T0, H
-        self.y0, self.y1, self.d0, self.d1 = Y0, Y1, D0, D1
+        self.t0 = T0
+        # per substep: h, then y0, y1, d0, d1 of a_ago and of a_ant (one tuple read per call of ``at``)
+        self._seg = list(zip(H, Y0[0], Y1[0], D0[0], D1[0], Y0[1], Y1[1], D0[1], D1[1], strict=True))
         self._arr = [np.asarray(v) for v in (T0, H, Y0, Y1, D0, D1)]
 
     def evaluate(self, t) -> np.ndarray:
@@ -81,12 +82,19 @@ class Activations:
     def at(self, t: float) -> tuple[float, float]:
         """Activations at one time t [s] (scalar, for the load user function)."""
         i = min(max(bisect_right(self.t0, t) - 1, 0), len(self.t0) - 1)
-        h = self.h[i]
+        h, y0, y1, d0, d1, z0, z1, e0, e1 = self._seg[i]
         s = (t - self.t0[i]) / h
-        return (
-            hermite01(s, h, self.y0[0][i], self.y1[0][i], self.d0[0][i], self.d1[0][i]),
-            hermite01(s, h, self.y0[1][i], self.y1[1][i], self.d0[1][i], self.d1[1][i]),
-        )
+        s2 = s * s
+        s3 = s2 * s
+        b0, b1, b2, b3 = 2 * s3 - 3 * s2 + 1, (s3 - 2 * s2 + s) * h, -2 * s3 + 3 * s2, (s3 - s2) * h
+        return b0 * y0 + b1 * d0 + b2 * y1 + b3 * d1, b0 * z0 + b1 * e0 + b2 * z1 + b3 * e1  # as hermite01
+
+
+def _distinct(x: np.ndarray) -> np.ndarray:
+    """The distinct values of x in ascending order, as np.unique, which imports numpy.ma
+    (about 12 ms of a replay's start)."""
+    x = np.sort(x)
+    return x[np.concatenate([[True], x[1:] != x[:-1]])]
 
 
 def hermite01(s, h, y0, y1, d0, d1):
@@ -123,9 +131,11 @@ class FastSurface:
         self.g, self.gd = g.tolist(), gd.tolist()
         self.ig, self.igd = (1.0 / np.diff(g)).tolist(), (1.0 / np.diff(gd)).tolist()
         Dg, Dgd = not_a_knot_slopes(g), not_a_knot_slopes(gd)
-        # per torque and cell (i, j): the coefficients [p][q] of s^p t^q from the cell's lower corner
-        self.coef = [np.moveaxis(hermite_cells(g, gd, tab, Dg @ tab, tab @ Dgd.T, Dg @ tab @ Dgd.T),
-                                 (0, 1), (2, 3)).tolist() for tab in (ema.tau_ago, ema.tau_ant)]
+        # per cell (i, j): for p = 3, 2, 1, 0 the coefficients of s^p t^q, q = 0..3, of tau_ago,
+        # then of tau_ant (from the cell's lower corner; Horner's order in s)
+        A = np.concatenate([hermite_cells(g, gd, tab, Dg @ tab, tab @ Dgd.T, Dg @ tab @ Dgd.T)
+                            for tab in (ema.tau_ago, ema.tau_ant)], axis=1)  # (p, 8, i, j)
+        self.cells = np.moveaxis(A[::-1], (0, 1), (2, 3)).tolist()
 
     def __call__(self, gamma: float, gamma_dot: float) -> tuple[float, float]:
         """(tau_ago_max, tau_ant_max) [N m] at one point."""
@@ -135,11 +145,8 @@ class FastSurface:
         i = min(bisect_right(g, x) - 1, len(g) - 2)
         j = min(bisect_right(gd, y) - 1, len(gd) - 2)
         s, t = (x - g[i]) * self.ig[i], (y - gd[j]) * self.igd[j]
-        out = []
-        for c in self.coef:
-            cij = c[i][j]
-            acc = 0.0
-            for row in reversed(cij):
-                acc = acc * s + (row[0] + t * (row[1] + t * (row[2] + t * row[3])))
-            out.append(acc)
-        return out[0], out[1]
+        ago = ant = 0.0
+        for c0, c1, c2, c3, e0, e1, e2, e3 in self.cells[i][j]:
+            ago = ago * s + (c0 + t * (c1 + t * (c2 + t * c3)))
+            ant = ant * s + (e0 + t * (e1 + t * (e2 + t * e3)))
+        return ago, ant

@@ -290,8 +290,8 @@ class ChairModel:
         n_lever = self.node["lever"]
 
         def lever_torque(mbs_, t, load_vector):
-            th = mbs_.GetNodeOutput(n_lever, OVT.Coordinates)[2]
-            om = mbs_.GetNodeOutput(n_lever, OVT.Coordinates_t)[2]
+            th = float(mbs_.GetNodeOutput(n_lever, OVT.Coordinates)[2])  # floats: numpy scalars are slow here
+            om = float(mbs_.GetNodeOutput(n_lever, OVT.Coordinates_t)[2])
             return [0.0, 0.0, -self.torque(t, lever_gamma(th), -om)]  # clockwise tau is -tau about z
 
         self.torque_load = mbs.AddLoad(LoadTorqueVector(

@@ -139,18 +139,18 @@ class PitchChairModel(ChairModel):
         last: list = [None, 0.0]  # (t, theta_lever), tau
 
         def tau(mbs_, t, th_lever) -> float:
-            rel = th_lever - mbs_.GetNodeOutput(n_chassis, OVT.Coordinates)[2]
-            rel_t = (mbs_.GetNodeOutput(n_lever, OVT.Coordinates_t)[2]
-                     - mbs_.GetNodeOutput(n_chassis, OVT.Coordinates_t)[2])
+            rel = th_lever - float(mbs_.GetNodeOutput(n_chassis, OVT.Coordinates)[2])
+            rel_t = float(mbs_.GetNodeOutput(n_lever, OVT.Coordinates_t)[2]
+                          - mbs_.GetNodeOutput(n_chassis, OVT.Coordinates_t)[2])
             last[0], last[1] = (t, th_lever), self.torque(t, lever_gamma(rel), -rel_t)
             return last[1]
 
         def on_lever(mbs_, t, load_vector):
-            th = mbs_.GetNodeOutput(n_lever, OVT.Coordinates)[2]
+            th = float(mbs_.GetNodeOutput(n_lever, OVT.Coordinates)[2])
             return [0.0, 0.0, -tau(mbs_, t, th)]  # clockwise tau is -tau about z
 
         def on_chassis(mbs_, t, load_vector):
-            th = mbs_.GetNodeOutput(n_lever, OVT.Coordinates)[2]
+            th = float(mbs_.GetNodeOutput(n_lever, OVT.Coordinates)[2])
             return [0.0, 0.0, last[1] if last[0] == (t, th) else tau(mbs_, t, th)]
 
         self.torque_load, self.torque_reaction = (

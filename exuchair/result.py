@@ -165,7 +165,7 @@ def _check_trajectories(data: dict, where: str) -> None:
     if np.abs(data["gamma"]).max() > np.pi:
         raise ResultError(f"{where}: gamma must be an angle in [-pi, pi] rad")
     phase, t = data["phase"], data["t"]
-    if set(np.unique(phase)) != {1, 2} or np.any(np.diff(phase) < 0) or np.any(np.diff(t) < 0):
+    if set(phase.tolist()) != {1, 2} or np.any(np.diff(phase) < 0) or np.any(np.diff(t) < 0):
         raise ResultError(f"{where}: phase must run 1 then 2 and t must not decrease")
     for ph in (1, 2):
         tp = t[phase == ph]
