@@ -20,6 +20,7 @@ import casadi as ca
 import numpy as np
 
 from exuchair.params import Params
+from exuchair.pointwise import at_points
 
 
 class KinematicsError(ValueError):
@@ -119,8 +120,8 @@ class FourBar:
         if gamma.size == 0:  # CasADi would read an empty input as gamma = 0
             return {k: np.empty(0) for k in keys}
         self.check_closes(gamma)
-        out = self.f_angles(ca.DM(gamma).T)
-        return {k: np.asarray(v).ravel() for k, v in zip(keys, out, strict=True)}
+        out = at_points(self.f_angles, gamma)
+        return {k: v.ravel() for k, v in zip(keys, out, strict=True)}
 
     def points(self, gamma) -> dict[str, np.ndarray]:
         """Joint positions [m], each of shape (n, 2), chair frame."""
@@ -128,15 +129,15 @@ class FourBar:
         if gamma.size == 0:
             return {k: np.empty((0, 2)) for k in self._point_names}
         self.check_closes(gamma)
-        out = self.f_points(ca.DM(gamma).T)
-        return {k: np.asarray(v).T for k, v in zip(self._point_names, out, strict=True)}
+        out = at_points(self.f_points, gamma)
+        return {k: v.T for k, v in zip(self._point_names, out, strict=True)}
 
     def closes(self, gamma) -> np.ndarray:
         """True where the shoulder-hand distance is reachable by the arm."""
         gamma = np.atleast_1d(np.asarray(gamma, dtype=float))
         if gamma.size == 0:
             return np.zeros(0, dtype=bool)
-        c = np.asarray(self.f_cos_beta(ca.DM(gamma).T)).ravel()
+        c = at_points(self.f_cos_beta, gamma)[0].ravel()
         return np.abs(c) <= 1.0
 
     def check_closes(self, gamma) -> None:
@@ -154,8 +155,8 @@ class FourBar:
         ok = self.closes(gamma)
         if not ok.any():
             return ok
-        out = self.f_angles(ca.DM(np.where(ok, gamma, gamma[ok][0])).T)
-        alpha, beta = np.asarray(out[0]).ravel(), np.asarray(out[1]).ravel()
+        out = at_points(self.f_angles, np.where(ok, gamma, gamma[ok][0]))
+        alpha, beta = out[0].ravel(), out[1].ravel()
         (a0, a1), (b0, b1) = self.params.bounds.alpha_range, self.params.bounds.beta_range
         return ok & (alpha >= a0) & (alpha <= a1) & (beta >= b0) & (beta <= b1)
 

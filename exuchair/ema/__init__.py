@@ -25,6 +25,7 @@ import numpy as np
 from exuchair import DATA_DIR
 from exuchair.ema.cells import EMACells
 from exuchair.fileio import FileFormatError, load_npz, save_npz
+from exuchair.pointwise import at_points
 from exuchair.size_limits import EMA_AXIS_POINTS
 
 EMA_KEYS = ("gamma", "gamma_dot", "tau_ago", "tau_ant")
@@ -131,8 +132,8 @@ class EMASurface:
         shape = g.shape
         if g.size == 0:  # CasADi would read an empty input as 0
             return np.empty(shape), np.empty(shape)
-        ago, ant = self.casadi(ca.DM(g.ravel()).T, ca.DM(gd.ravel()).T)
-        return np.asarray(ago).reshape(shape), np.asarray(ant).reshape(shape)
+        ago, ant = at_points(self.casadi, g.ravel(), gd.ravel())
+        return ago.reshape(shape), ant.reshape(shape)
 
     def torque(self, a_ago, a_ant, gamma, gamma_dot):
         """Net EMA torque on the lever [N m], Eqs. 10-11 (numpy or CasADi inputs)."""
