@@ -152,6 +152,10 @@ class LeverOCP:
         self.transcription = Transcription(self._phase_functions, n, scheme, params.chair.wheel_radius)
         self._solvers: dict[str, ca.Function] = {}
         self._compiled: BuiltNLP | None = None  # NLP + compiled derivatives, with the first solver
+        # per gear: bounds as read-only arrays and as DMs (a numpy vector costs the solver call
+        # ~0.1 ms to convert, each of the six bound vectors, every solve)
+        self._bounds: dict[float | str, tuple[np.ndarray, np.ndarray, ca.DM, ca.DM]] = {}
+        self._g_bounds: tuple[ca.DM, ca.DM] | None = None
         self._ipopt_options = ipopt_options or {}
         self._watch = IterationWatch(self.transcription.layout.size)  # Ctrl-C and cycles (one per OCP)
         self.build_time_s = time.perf_counter() - t0
@@ -216,8 +220,17 @@ class LeverOCP:
         return PointDynamics(*self._phase_functions(cells=True), self.ema.cells, self.point_values())
 
     def bounds(self, gear: float | str) -> tuple[np.ndarray, np.ndarray]:
-        """Variable bounds for a pinned gear ratio or ``"free"`` (Eqs. 15, 23, phase bounds)."""
-        return self.transcription.bounds(self.limits, gear)
+        """Variable bounds for a pinned gear ratio or ``"free"`` (Eqs. 15, 23, phase bounds);
+        read-only arrays, computed once per gear."""
+        return self._gear_bounds(gear)[:2]
+
+    def _gear_bounds(self, gear: float | str) -> tuple[np.ndarray, np.ndarray, ca.DM, ca.DM]:
+        key = gear if gear == "free" else float(gear)
+        if key not in self._bounds:
+            lo, hi = self.transcription.bounds(self.limits, gear)
+            lo.flags.writeable = hi.flags.writeable = False
+            self._bounds[key] = (lo, hi, ca.DM(lo), ca.DM(hi))
+        return self._bounds[key]
 
     # ------------------------------------------------------------------ solving
     def solver(self, warm: bool, fallback: bool = False, polish: bool = False) -> ca.Function:
@@ -266,7 +279,7 @@ class LeverOCP:
         ``polish`` (with a Solution) stops at POLISH_TOL instead of TOL."""
         if not (math.isfinite(speed) and speed > 0):
             raise ValueError(f"mean speed must be > 0 m/s, got {speed}")
-        lbx, ubx = self.bounds(gear)
+        lo, hi, lbx, ubx = self._gear_bounds(gear)
         pv = [speed, math.radians(slope_deg)]
         warm = isinstance(guess, Solution)
         if polish and not warm:
@@ -280,11 +293,13 @@ class LeverOCP:
             start_gear = 1.0 if gear == "free" else float(gear)
             w0 = initial_guess(self.transcription, self.limits, speed, start_gear) if guess is None else guess
             extra = {}
-        w0 = np.clip(w0, lbx, ubx)
+        w0 = np.clip(w0, lo, hi)
         solver = self.solver(warm, polish=polish)
         t0 = time.perf_counter()
-        lbg, ubg = (self._compiled.lbg, self._compiled.ubg) if self._compiled is not None \
-            else (self.transcription.lbg, self.transcription.ubg)
+        if self._g_bounds is None:
+            built = self._compiled if self._compiled is not None else self.transcription
+            self._g_bounds = (ca.DM(built.lbg), ca.DM(built.ubg))
+        lbg, ubg = self._g_bounds
         with interrupt.deferred():  # Ctrl-C: IPOPT stops, then KeyboardInterrupt is raised here
             self._watch.reset()
             sol = solver(x0=w0, p=pv, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg, **extra)

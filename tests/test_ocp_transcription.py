@@ -94,3 +94,15 @@ def test_gear_bounds_pin_or_free_it(ocp):
     assert L.get(lo, "gear")[0, 0] == L.get(hi, "gear")[0, 0] == 1.25
     lo, hi = ocp.bounds("free")
     assert (L.get(lo, "gear")[0, 0], L.get(hi, "gear")[0, 0]) == GEAR_FREE_BOUNDS
+
+
+def test_bounds_are_kept_per_gear_and_read_only(ocp):
+    """LeverOCP keeps each gear's bounds (and their DMs for the solver): a caller cannot alter them."""
+    lo, hi = ocp.bounds(1.5)
+    assert ocp.bounds(1.5)[0] is lo and ocp.bounds(1.50)[1] is hi
+    fresh = ocp.transcription.bounds(ocp.limits, 1.5)
+    np.testing.assert_array_equal(lo, fresh[0])
+    np.testing.assert_array_equal(hi, fresh[1])
+    with pytest.raises(ValueError, match="read-only"):
+        lo[0] = 0.0
+    assert ocp.bounds(1.75)[0] is not lo
