@@ -139,6 +139,35 @@ def test_scheduler_keeps_configurations_on_their_slots():
     assert sched.choose(b) is None
 
 
+def test_a_freed_slot_gets_its_next_task_before_the_cases_are_written():
+    """Scheduler.run hands the released child to the slot first, then reports the finished
+    task's cases (writing them takes the parent a few ms per case; the worker would wait)."""
+    from concurrent.futures import Future
+
+    from ocp.study.grid import Case
+    from ocp.study.run import TaskResult
+    from ocp.study.store import Record
+
+    spec = ConfigSpec("B2", "", {}, None, "B2")
+    cond = Condition(0.5, 0.0)
+    tasks = [Task(0, spec, 1.0, level_steps(0.1), {0: cond}),
+             Task(1, spec, 1.5, level_steps(0.1), {0: cond}, parent=0)]
+    events: list[str] = []
+
+    def submit(task):
+        events.append(f"submit {task.tid}")
+        fut = Future()
+        rec = Record(Case("B2", task.gear, cond), None, "x")
+        fut.set_result(TaskResult(task.tid, [rec], final=object(), failure=None, build_s=0.0,
+                                  solve_s=0.0, solves=1))
+        return fut
+
+    sched = Scheduler(tasks, [Slot("a", submit)],
+                      on_record=lambda rec: events.append(f"record {rec.case.gear:g}"))
+    sched.run()
+    assert events == ["submit 0", "submit 1", "record 1", "record 1.5"]
+
+
 def test_chains_nearest_the_lever_speed_limit_go_first():
     """plan gives every task of a chain v/i_r of its fastest level case; a free slot takes the
     highest first within its own configuration (i_r 0.5 to 1.0 m/s before i_r 1.5 to 1.0 m/s)."""

@@ -315,21 +315,24 @@ class Scheduler:
                              "span_s": [round(t - self.started, 3) for t in res.span]})
 
     def run(self) -> None:
-        """Until every task has run: dispatch, wait for one result, report it, release its children."""
-        while self._dispatch():
+        """Until every task has run: dispatch, wait for one result, release its children, dispatch
+        again (the freed slot starts its next task), then report the result's cases."""
+        running = self._dispatch()
+        while running:
             slot, fut = self.events.get()
             slot.busy = False
             res: TaskResult = fut.result()  # a worker crash propagates
             self._account(res)
-            for rec in res.records:
-                self.on_record(rec)
-            if res.final is None:
-                self._fail_subtree(res.tid, res.failure)
-            else:
+            if res.final is not None:
                 for child in self.children.get(res.tid, []):
                     self.tasks[child].start = res.final
                     self.ready.append(child)
             self.tasks[res.tid].start = None  # free the warm start
+            running = self._dispatch()  # before the case files are written: workers do not wait
+            for rec in res.records:
+                self.on_record(rec)
+            if res.final is None:
+                self._fail_subtree(res.tid, res.failure)
 
 
 def _run_metadata(wall: float, solved: int, sched: Scheduler, backend, load0: tuple) -> dict:
