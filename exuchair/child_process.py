@@ -2,7 +2,7 @@
 
 ``exit_with_parent`` is the other side: a worker process (e.g. of the study's process pool)
 that ends as soon as its parent is gone, so a killed command leaves no process behind;
-``worker_pool`` / ``close_pool`` make and end such pools.
+``worker_pool`` / ``close_pool`` make and end such pools, ``run_jobs`` spreads calls over them.
 
 Three places need a process of their own: the EMA builder runs OpenSim in
 ``python -m exuchair.opensim_worker`` (that module says why), and the demo and the validation
@@ -22,9 +22,9 @@ import sys
 import tempfile
 import threading
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -32,7 +32,7 @@ from exuchair import SOURCE_ROOT
 from exuchair.fileio import FileFormatError, load_npz, save_npz
 
 if TYPE_CHECKING:
-    from concurrent.futures import ProcessPoolExecutor
+    from concurrent.futures import Executor, ProcessPoolExecutor
 
 _ERROR_PREFIX = re.compile(r"^(?:[^:]*: )?error: ")  # "error: " or "python -m x: error: "
 
@@ -143,6 +143,26 @@ def worker_pool(workers: int) -> ProcessPoolExecutor:
         os.environ.setdefault(var, "1")
     return ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"),
                                initializer=exit_with_parent)
+
+
+def run_jobs(jobs: Sequence[tuple[Callable[..., Any], tuple]], executors: Sequence[Executor]) -> list:
+    """The value of every ``fn(*args)`` of ``jobs``, in their order, each run by whichever of the
+    ``executors`` is free next, in the order of ``jobs`` (a job's exception propagates)."""
+    from concurrent.futures import FIRST_COMPLETED, wait
+
+    values: list = [None] * len(jobs)
+    pending, free, running = list(enumerate(jobs)), list(executors), {}
+    while pending or running:
+        while free and pending:
+            k, (fn, args) = pending.pop(0)
+            ex = free.pop(0)
+            running[ex.submit(fn, *args)] = (k, ex)
+        done, _ = wait(running, return_when=FIRST_COMPLETED)
+        for fut in done:
+            k, ex = running.pop(fut)
+            values[k] = fut.result()
+            free.append(ex)
+    return values
 
 
 def close_pool(pool: ProcessPoolExecutor, terminate: bool = False) -> None:

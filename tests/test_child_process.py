@@ -2,10 +2,14 @@
 
 from __future__ import annotations
 
+import threading
+import time
+from concurrent.futures import ThreadPoolExecutor
+
 import pytest
 from conftest import gone_within
 
-from exuchair.child_process import ChildError, run_module
+from exuchair.child_process import ChildError, run_jobs, run_module
 
 
 def test_a_child_runs_with_this_project_from_any_directory(tmp_path):
@@ -106,3 +110,27 @@ def test_a_worker_inside_a_long_native_call_ends_with_its_killed_parent(tmp_path
     signal can. The worker holds the GIL in libc's sleep(30) when its parent is killed."""
     hold = "import ctypes\n\n\ndef task():\n    ctypes.PyDLL(None).sleep(30)  # keeps the GIL\n"
     assert not _worker_left_by_a_killed_parent(tmp_path, start_delay=0.0, task=hold, wait=1.5)
+
+
+def _after(delay: float, value):
+    time.sleep(delay)
+    if isinstance(value, Exception):
+        raise value
+    return value
+
+
+def test_run_jobs_keeps_the_jobs_order_and_uses_every_executor():
+    """run_jobs: values in the order of the jobs although they finish in another; a free executor
+    takes the next job; a job's exception reaches the caller."""
+    names: list[str] = []
+
+    def job(delay, value):
+        names.append(threading.current_thread().name.split("_")[0])
+        return _after(delay, value)
+
+    with ThreadPoolExecutor(1, "a") as a, ThreadPoolExecutor(1, "b") as b:
+        jobs = [(job, (0.3, 1)), (job, (0.0, 2)), (job, (0.0, 3)), (job, (0.0, 4))]
+        assert run_jobs(jobs, [a, b]) == [1, 2, 3, 4]
+        assert sorted(names[:2]) == ["a", "b"] and names[2:] == ["b", "b"]  # a is busy with the first
+        with pytest.raises(ValueError, match="bad figure"):
+            run_jobs([(job, (0.0, 1)), (job, (0.0, ValueError("bad figure")))], [a, b])

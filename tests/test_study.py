@@ -25,6 +25,7 @@ from exuchair.result import Result
 from ocp.continuation import level_steps, slope_steps
 from ocp.momentum_bound import STATUS as MOMENTUM_STATUS
 from ocp.study.__main__ import main as study_main
+from ocp.study.figures import write_figures
 from ocp.study.grid import Condition, ConfigSpec, load_grid, spec_grid
 from ocp.study.report import write_report, write_tables
 from ocp.study.run import Scheduler, Slot, Task, plan
@@ -317,6 +318,28 @@ def test_report_tables_follow_the_stored_cases(tmp_path, reference):
         assert f"**{min(j.values()):.5f}**" in md and f"**{max(j.values()):.5f}**" not in md
     findings = (out / "findings.md").read_text()
     assert "**B beats A0 in every condition**" in findings and "Not converged**: 0 cases" in findings
+
+
+def test_figures_drawn_by_a_worker_process_equal_those_drawn_here(tmp_path, reference):
+    """The study's figures drawn by a spawned worker (as its idle pool draws them): the same
+    files, byte for byte, in the same order."""
+    from exuchair.child_process import close_pool, worker_pool
+
+    out = tmp_path / "study"
+    shutil.copytree(reference[0], out)
+    grid = load_grid(_grid_file(tmp_path))
+    entries = scan(out, grid)
+    here = write_figures(out, grid, entries)
+    drawn = {p: p.read_bytes() for p in here}
+    for p in here:
+        p.unlink()
+    pool = worker_pool(1)
+    try:
+        there = write_figures(out, grid, entries, [pool])
+    finally:
+        close_pool(pool)
+    assert there == here and [p.name for p in here] == ["fig4_objective.png", "fig8_cadence.png"]
+    assert all(p.read_bytes() == drawn[p] for p in there)
 
 
 def test_dask_local_cluster_gives_identical_numbers(tmp_path, reference):

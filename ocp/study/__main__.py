@@ -20,7 +20,6 @@ from exuchair.size_limits import OCP_NODES, WORKER_PROCESSES
 from ocp.continuation import SLOPE_PATHS
 from ocp.study.grid import load_grid, spec_grid
 from ocp.study.run import CACHE_SIZE, DaskBackend, LocalBackend, run_study
-from ocp.study.store import Entries
 
 DEFAULT_OUT = Path("results/study")
 MAX_ITER = 100_000  # IPOPT iterations per step: a cap, not memory (IPOPT keeps no history)
@@ -88,33 +87,34 @@ def main(argv: Sequence[str] | None = None) -> int:
         raise UsageError(f"--versus {args.versus}: no study index.json there")
     check_sizes(grid, args.workers if not args.scheduler else 1)
     with folder_lock(out, "--out"):  # a second study on the same folder refuses at once
-        meta, entries = _solve(grid, out, args)
-        nfail = sum(not e.ok for e in entries.values())
-        if "rerun_wall_time_s" in meta:  # nothing was left to solve: the metadata is the earlier run's
-            print(f"study: nothing to solve, all {len(entries)}/{len(grid.cases())} cases were already "
-                  f"stored ({nfail} not converged) in {out}; {meta['rerun_wall_time_s']:.1f} s")
-        else:
-            print(f"study: {len(entries)}/{len(grid.cases())} cases stored ({nfail} not converged) in {out}; "
-                  f"wall time {meta.get('wall_time_s', math.nan):.1f} s ({meta.get('builds', 0)} OCP builds, "
-                  f"{meta.get('solves', 0)} solves)")
-        if not args.no_report:
-            from ocp.study.report import write_report  # matplotlib only here: workers import this module
-
-            for line in write_report(out, grid, entries, Path(args.versus) if args.versus else None):
-                print(line)
+        backend = DaskBackend(args.scheduler) if args.scheduler else LocalBackend(args.workers)
+        try:  # after Ctrl-C or an error no worker is left running
+            _solve_and_report(grid, out, args, backend)
+        except BaseException:
+            backend.close(terminate=True)
+            raise
+        backend.close()
     return 0
 
 
-def _solve(grid, out: Path, args) -> tuple[dict, Entries]:
-    """Run the study on the chosen backend; after Ctrl-C or an error no worker is left running."""
-    backend = DaskBackend(args.scheduler) if args.scheduler else LocalBackend(args.workers)
-    try:
-        meta, entries = run_study(grid, out, backend, progress=not args.no_progress)
-    except BaseException:
-        backend.close(terminate=True)
-        raise
-    backend.close()
-    return meta, entries
+def _solve_and_report(grid, out: Path, args, backend) -> None:
+    """Run the study on ``backend``, then write its report (the figures drawn by its idle local
+    workers: about 1 s less than drawing all six here)."""
+    meta, entries = run_study(grid, out, backend, progress=not args.no_progress)
+    nfail = sum(not e.ok for e in entries.values())
+    if "rerun_wall_time_s" in meta:  # nothing was left to solve: the metadata is the earlier run's
+        print(f"study: nothing to solve, all {len(entries)}/{len(grid.cases())} cases were already "
+              f"stored ({nfail} not converged) in {out}; {meta['rerun_wall_time_s']:.1f} s")
+    else:
+        print(f"study: {len(entries)}/{len(grid.cases())} cases stored ({nfail} not converged) in {out}; "
+              f"wall time {meta.get('wall_time_s', math.nan):.1f} s ({meta.get('builds', 0)} OCP builds, "
+              f"{meta.get('solves', 0)} solves)")
+    if not args.no_report:
+        from ocp.study.report import write_report  # matplotlib only here: workers import this module
+
+        versus = Path(args.versus) if args.versus else None
+        for line in write_report(out, grid, entries, versus, backend.executors):
+            print(line)
 
 
 def check_sizes(grid, workers: int) -> None:

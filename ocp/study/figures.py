@@ -11,13 +11,15 @@ Figures whose cases are not in the grid (or did not converge) are skipped.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
+from concurrent.futures import Executor
 from pathlib import Path
 
 import matplotlib
 import numpy as np
 from matplotlib.figure import Figure
 
+from exuchair.child_process import run_jobs
 from exuchair.dynamics import dynamics
 from exuchair.result import Result
 from ocp.figures import fig3_traces, save
@@ -155,25 +157,42 @@ def fig7_gravity(results: list[Result], path: Path) -> Path:
     return path
 
 
-def write_figures(out: Path, grid: Grid, entries: Entries) -> list[Path]:
-    """Every figure whose cases the study holds; returns the written paths."""
-    paths = [fig4_objective(out, grid, entries)]
-    p = fig8_cadence(out, grid, entries)
-    if p:
-        paths.append(p)
+def _fig3(out: Path, grid: Grid) -> Path | None:
     config, gear, speed = FIG3_CASE
     r = load_result(out, grid, config, gear, speed)
-    if r is not None:
-        path = out / f"fig3_traces_{config}_{gear:g}_{speed:.1f}.png"  # fig3_traces_B2_1.75_1.0.png
-        fig3_traces(r, path)
-        paths.append(path)
-    res = {c: load_result(out, grid, c, FIG_GEAR, FIG_SPEED) for c in ("A0", "B2", "C2")}
+    if r is None:
+        return None
+    path = out / f"fig3_traces_{config}_{gear:g}_{speed:.1f}.png"  # fig3_traces_B2_1.75_1.0.png
+    fig3_traces(r, path)
+    return path
+
+
+def _fig56(out: Path, grid: Grid, other: str, number: int) -> Path | None:
+    r, b2 = (load_result(out, grid, c, FIG_GEAR, FIG_SPEED) for c in (other, "B2"))
+    if r is None or b2 is None:
+        return None
     tag = f"i_r = {FIG_GEAR:g}, v = {FIG_SPEED:g} m/s, level"
-    if res["A0"] and res["B2"]:
-        paths.append(fig56_capacity([res["A0"], res["B2"]], out / "fig5_capacity_A0_B2.png",
-                                    f"Fig. 5: available agonist torque along the cycle, A0 vs B2, {tag}"))
-    if res["C2"] and res["B2"]:
-        paths.append(fig56_capacity([res["C2"], res["B2"]], out / "fig6_capacity_C2_B2.png",
-                                    f"Fig. 6: available agonist torque along the cycle, C2 vs B2, {tag}"))
-        paths.append(fig7_gravity([res["B2"], res["C2"]], out / "fig7_gravity_B2_C2.png"))
-    return paths
+    return fig56_capacity([r, b2], out / f"fig{number}_capacity_{other}_B2.png",
+                          f"Fig. {number}: available agonist torque along the cycle, {other} vs B2, {tag}")
+
+
+def _fig7(out: Path, grid: Grid) -> Path | None:
+    b2, c2 = (load_result(out, grid, c, FIG_GEAR, FIG_SPEED) for c in ("B2", "C2"))
+    return fig7_gravity([b2, c2], out / "fig7_gravity_B2_C2.png") if b2 and c2 else None
+
+
+def figure_jobs(out: Path, grid: Grid, entries: Entries) -> list[tuple[Callable[..., Path | None], tuple]]:
+    """Every figure as (function, arguments): the call draws it and returns its path, or None when
+    its cases are not in the study. Both are picklable: a worker process can draw it from the
+    study's files."""
+    return [(fig4_objective, (out, grid, entries)), (fig8_cadence, (out, grid, entries)),
+            (_fig3, (out, grid)), (_fig56, (out, grid, "A0", 5)), (_fig56, (out, grid, "C2", 6)),
+            (_fig7, (out, grid))]
+
+
+def write_figures(out: Path, grid: Grid, entries: Entries, executors: Sequence[Executor] = ()) -> list[Path]:
+    """Every figure whose cases the study holds, drawn by ``executors`` (e.g. the study's idle
+    worker processes) or, without any, here; returns the written paths."""
+    jobs = figure_jobs(out, grid, entries)
+    paths = run_jobs(jobs, executors) if executors else [fn(*args) for fn, args in jobs]
+    return [p for p in paths if p is not None]

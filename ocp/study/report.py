@@ -12,6 +12,8 @@ from __future__ import annotations
 
 import json
 import math
+from collections.abc import Sequence
+from concurrent.futures import Executor
 from functools import partial
 from pathlib import Path
 
@@ -305,8 +307,10 @@ def write_versus(out: Path, grid: Grid, entries: Entries, other_dir: Path) -> Pa
     return out / "versus.md"
 
 
-def write_report(out: Path, grid: Grid, entries: Entries, versus: Path | None = None) -> list[str]:
-    """All tables, the comparison, the findings and the figures; returns one line per output."""
+def write_report(out: Path, grid: Grid, entries: Entries, versus: Path | None = None,
+                 executors: Sequence[Executor] = ()) -> list[str]:
+    """All tables, the comparison, the findings and the figures (drawn by ``executors`` if given,
+    ``ocp.study.figures.write_figures``); returns one line per output."""
     meta = None
     try:
         meta = json.loads((out / "index.json").read_text()).get("run")
@@ -322,6 +326,6 @@ def write_report(out: Path, grid: Grid, entries: Entries, versus: Path | None = 
     msgs.append(f"findings    -> {write_findings(out, grid, entries, meta)}")
     if versus is not None:
         msgs.append(f"versus      -> {write_versus(out, grid, entries, versus)}")
-    for path in write_figures(out, grid, entries):
+    for path in write_figures(out, grid, entries, executors):
         msgs.append(f"figure      -> {path}")
     return msgs

@@ -200,6 +200,7 @@ class LocalBackend:
         self.slots = [Slot(f"local-{k}", (lambda t, p=p: p.submit(run_task, t)))
                       for k, p in enumerate(self.pools)]
         self.description = f"local process pool, {workers} worker(s)"
+        self.executors = self.pools  # where other work can run (the study's figures)
 
     def close(self, terminate: bool = False) -> None:
         """Shut the pools down (``exuchair.child_process.close_pool``)."""
@@ -229,6 +230,7 @@ class DaskBackend:
                 self.slots.append(Slot(f"{addr}#{k}", (lambda t, a=addr: self.client.submit(
                     run_task, t, workers=[a], allow_other_workers=False, pure=False))))
         self.description = f"Dask cluster {address}, {len(workers)} worker(s), {len(self.slots)} slot(s)"
+        self.executors: list = []  # none: the cluster's workers need not see the study's folder
 
     def close(self, terminate: bool = False) -> None:
         self.client.close()
