@@ -7,6 +7,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
+from exuchair import pointwise
 from exuchair.pointwise import at_points
 
 
@@ -38,3 +39,13 @@ def test_one_point_and_one_output():
 def test_points_must_agree(inputs):
     with pytest.raises(ValueError, match="same number"):
         at_points(_function(), *inputs)
+
+
+def test_the_map_is_built_once_per_function_and_count():
+    f = _function()
+    x, y = np.linspace(0.1, 1.0, 7), np.ones((2, 7))
+    before = pointwise._mapped.cache_info()
+    first, again = at_points(f, x, y), at_points(f, x, y)
+    after = pointwise._mapped.cache_info()
+    assert (after.misses - before.misses, after.hits - before.hits) == (1, 1)
+    assert all(np.array_equal(a, b) for a, b in zip(first, again, strict=True))
