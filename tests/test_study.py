@@ -25,9 +25,8 @@ from exuchair.result import Result
 from ocp.continuation import level_steps, slope_steps
 from ocp.momentum_bound import STATUS as MOMENTUM_STATUS
 from ocp.study.__main__ import main as study_main
-from ocp.study.figures import write_figures
 from ocp.study.grid import Condition, ConfigSpec, load_grid, spec_grid
-from ocp.study.report import write_report, write_tables
+from ocp.study.report import write_figures, write_report, write_tables
 from ocp.study.run import Scheduler, Slot, Task, plan
 from ocp.study.store import scan, write_index
 

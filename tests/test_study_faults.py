@@ -17,8 +17,8 @@ from conftest import gone_within, sigint_as_in_a_terminal
 
 from exuchair.cli import run
 from ocp.study.__main__ import main as study_main
-from ocp.study.figures import write_figures
 from ocp.study.grid import Case, Condition, load_grid
+from ocp.study.report import write_figures
 from ocp.study.store import Entry
 
 GRID = 'configurations = ["A0", "B2"]\ngears = [1.0, 1.5]\nspeeds = [0.3]\n'

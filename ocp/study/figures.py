@@ -11,15 +11,13 @@ Figures whose cases are not in the grid (or did not converge) are skipped.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
-from concurrent.futures import Executor
+from collections.abc import Callable
 from pathlib import Path
 
 import matplotlib
 import numpy as np
 from matplotlib.figure import Figure
 
-from exuchair.child_process import run_jobs
 from exuchair.dynamics import dynamics
 from exuchair.result import Result
 from ocp.figures import fig3_traces, save
@@ -157,7 +155,8 @@ def fig7_gravity(results: list[Result], path: Path) -> Path:
     return path
 
 
-def _fig3(out: Path, grid: Grid) -> Path | None:
+def fig3_case(out: Path, grid: Grid) -> Path | None:
+    """Fig. 3 of the study's FIG3_CASE, or None when the study does not hold it converged."""
     config, gear, speed = FIG3_CASE
     r = load_result(out, grid, config, gear, speed)
     if r is None:
@@ -167,7 +166,8 @@ def _fig3(out: Path, grid: Grid) -> Path | None:
     return path
 
 
-def _fig56(out: Path, grid: Grid, other: str, number: int) -> Path | None:
+def fig56_case(out: Path, grid: Grid, other: str, number: int) -> Path | None:
+    """Fig. ``number`` (5 or 6): ``other`` against B2 at FIG_GEAR, FIG_SPEED, or None without both."""
     r, b2 = (load_result(out, grid, c, FIG_GEAR, FIG_SPEED) for c in (other, "B2"))
     if r is None or b2 is None:
         return None
@@ -176,23 +176,7 @@ def _fig56(out: Path, grid: Grid, other: str, number: int) -> Path | None:
                           f"Fig. {number}: available agonist torque along the cycle, {other} vs B2, {tag}")
 
 
-def _fig7(out: Path, grid: Grid) -> Path | None:
+def fig7_case(out: Path, grid: Grid) -> Path | None:
+    """Fig. 7: B2 against C2 at FIG_GEAR, FIG_SPEED, or None without both."""
     b2, c2 = (load_result(out, grid, c, FIG_GEAR, FIG_SPEED) for c in ("B2", "C2"))
     return fig7_gravity([b2, c2], out / "fig7_gravity_B2_C2.png") if b2 and c2 else None
-
-
-def figure_jobs(out: Path, grid: Grid, entries: Entries) -> list[tuple[Callable[..., Path | None], tuple]]:
-    """Every figure as (function, arguments): the call draws it and returns its path, or None when
-    its cases are not in the study. Both are picklable: a worker process can draw it from the
-    study's files."""
-    return [(fig4_objective, (out, grid, entries)), (fig8_cadence, (out, grid, entries)),
-            (_fig3, (out, grid)), (_fig56, (out, grid, "A0", 5)), (_fig56, (out, grid, "C2", 6)),
-            (_fig7, (out, grid))]
-
-
-def write_figures(out: Path, grid: Grid, entries: Entries, executors: Sequence[Executor] = ()) -> list[Path]:
-    """Every figure whose cases the study holds, drawn by ``executors`` (e.g. the study's idle
-    worker processes) or, without any, here; returns the written paths."""
-    jobs = figure_jobs(out, grid, entries)
-    paths = run_jobs(jobs, executors) if executors else [fn(*args) for fn, args in jobs]
-    return [p for p in paths if p is not None]

@@ -19,11 +19,11 @@ from pathlib import Path
 
 import numpy as np
 
+from exuchair.child_process import run_jobs
 from exuchair.dynamics import dynamics
 from exuchair.fileio import atomic_write_text
 from ocp.study.cells import NA_LEGEND, QUANTITIES, best_gear, cell, fmt
 from ocp.study.comparison import write_comparison
-from ocp.study.figures import write_figures
 from ocp.study.grid import Case, Condition, Grid
 from ocp.study.paper import (
     FIG_GEAR,
@@ -307,10 +307,30 @@ def write_versus(out: Path, grid: Grid, entries: Entries, other_dir: Path) -> Pa
     return out / "versus.md"
 
 
+def draw(name: str, *args) -> Path | None:
+    """Draw the study figure of ``ocp.study.figures.<name>(*args)``: its path, or None when the
+    study lacks its cases. Called by name, so that a process that only hands figures to its
+    workers never imports matplotlib (0.75 s of the report)."""
+    from ocp.study import figures
+
+    return getattr(figures, name)(*args)
+
+
+def write_figures(out: Path, grid: Grid, entries: Entries, executors: Sequence[Executor] = ()) -> list[Path]:
+    """Every figure whose cases the study holds, drawn by ``executors`` (e.g. the study's idle
+    worker processes: each free one takes the next figure) or, without any, here; returns the
+    written paths."""
+    jobs = [(draw, ("fig4_objective", out, grid, entries)), (draw, ("fig8_cadence", out, grid, entries)),
+            (draw, ("fig3_case", out, grid)), (draw, ("fig56_case", out, grid, "A0", 5)),
+            (draw, ("fig56_case", out, grid, "C2", 6)), (draw, ("fig7_case", out, grid))]
+    paths = run_jobs(jobs, executors) if executors else [fn(*args) for fn, args in jobs]
+    return [p for p in paths if p is not None]
+
+
 def write_report(out: Path, grid: Grid, entries: Entries, versus: Path | None = None,
                  executors: Sequence[Executor] = ()) -> list[str]:
     """All tables, the comparison, the findings and the figures (drawn by ``executors`` if given,
-    ``ocp.study.figures.write_figures``); returns one line per output."""
+    ``write_figures``); returns one line per output."""
     meta = None
     try:
         meta = json.loads((out / "index.json").read_text()).get("run")
