@@ -24,9 +24,11 @@ from dataclasses import dataclass, fields
 from functools import cache, lru_cache
 
 import casadi as ca
+import numpy as np
 
 from exuchair.kinematics import Geometry, chain_angles, chain_points
 from exuchair.params import Params
+from exuchair.pointwise import at_points
 
 
 @dataclass(frozen=True)
@@ -179,14 +181,15 @@ class Dynamics:
         self.propulsion_energy = function("propulsion_energy", args1, [e1.T, e1.V], names1, ["T", "V"])
 
     def gravity_torque(self, gamma, phi: float = 0.0):
-        """Generalized gravity torque on the lever in propulsion, k_g1 [N m] (paper Fig. 7).
+        """Generalized gravity torque on the lever in propulsion, k_g1 [N m] (paper Fig. 7), at
+        lever angles ``gamma`` [rad] (numbers; returned as an array of shape (1, n)).
 
         Only the arms and lever count (phi = 0); on a slope the chair's weight adds its part
         through the gear. Depends on the gear only through that slope term.
         """
         if self.params is None:
             raise ValueError("the parametric dynamics have no parameter set")
-        return self.propulsion_terms(gamma, 0.0, self.params.transmission.gear, phi)[2]
+        return at_points(self.propulsion_terms, np.ravel(gamma), 0.0, self.params.transmission.gear, phi)[2]
 
 
 @lru_cache(maxsize=64)

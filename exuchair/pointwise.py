@@ -23,11 +23,13 @@ def _mapped(f: ca.Function, n: int) -> ca.Function:
 
 def at_points(f: ca.Function, *inputs) -> list[np.ndarray]:
     """The outputs of ``f`` (each of shape (rows, n)) at n points: input k of point j is column j
-    of ``inputs[k]`` (a 1-D array of n values for a scalar input, else (rows, n)); n >= 1."""
+    of ``inputs[k]`` (a 1-D array of n values for a scalar input, else (rows, n)), or the same
+    for every point where ``inputs[k]`` is a single number; n >= 1."""
     cols = [np.asarray(x, dtype=float) for x in inputs]
     cols = [x[None, :] if x.ndim == 1 else x for x in cols]
-    n = cols[0].shape[1]
-    if n == 0 or any(x.ndim != 2 or x.shape[1] != n for x in cols):
+    widths = {x.shape[1] for x in cols if x.ndim == 2}
+    if len(widths) != 1 or 0 in widths or any(x.ndim not in (0, 2) for x in cols):
         raise ValueError("at_points needs inputs with the same number n >= 1 of points")
-    out = (f if n == 1 else _mapped(f, n))(*cols)
+    n = widths.pop()
+    out = (f if n == 1 else _mapped(f, n))(*(float(x) if x.ndim == 0 else x for x in cols))
     return [np.asarray(v) for v in (out if isinstance(out, (list, tuple)) else [out])]

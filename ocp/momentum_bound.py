@@ -29,12 +29,12 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import casadi as ca
 import numpy as np
 
 from exuchair.dynamics import dynamics
 from exuchair.ema import EMASurface
 from exuchair.params import Params
+from exuchair.pointwise import at_points
 from ocp.problem import lever_range, lever_speed_range
 
 STATUS = "Exceeds_Momentum_Bound"  # NA status of a case decided before IPOPT
@@ -64,13 +64,12 @@ def momentum_terms(params: Params, ema: EMASurface, slope_deg: float = 0.0,
     gamma = np.linspace(lo, hi, points)
     phi_rad = math.radians(slope_deg)
     dyn = dynamics(params)
-    q = ca.DM(np.vstack([gamma, np.zeros(points)]))
-    M, _, kg, kf = dyn.recovery_terms(q, ca.DM.zeros(2, points), phi_rad)
-    M = np.asarray(M)  # 2 x 2n: the mass matrices side by side
+    q = np.vstack([gamma, np.zeros(points)])
+    M, _, kg, kf = at_points(dyn.recovery_terms, q, np.zeros((2, points)), phi_rad)  # M: 2 x 2n, side by side
     m_xx, m_xg = M[1, 1::2], M[0, 1::2]
     if np.ptp(m_xx) > 1e-9 * m_xx[0]:
         raise ValueError("M_xx varies with the lever angle: the momentum bound does not apply")
-    force = -float(np.asarray(kg)[1, 0] + np.asarray(kf)[1, 0])  # Q_x = -F, same for every gamma
+    force = -float(kg[1, 0] + kf[1, 0])  # Q_x = -F, same for every gamma
     phi = np.concatenate([[0.0], np.cumsum(0.5 * (m_xg[1:] + m_xg[:-1]) * np.diff(gamma))])
     b = params.bounds
     return MomentumTerms(gamma, float(m_xx[0]), m_xg, phi, force, lever_speed_range(params, ema)[1],

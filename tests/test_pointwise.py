@@ -27,6 +27,19 @@ def test_mapped_call_equals_casadi_broadcast_bit_for_bit():
         assert np.array_equal(a, b)
 
 
+def test_a_number_is_the_same_at_every_point():
+    """A single number among the inputs (e.g. the slope of every point) is broadcast, bit for bit
+    as CasADi broadcasts it."""
+    x, s = ca.SX.sym("x"), ca.SX.sym("s")
+    f = ca.Function("f", [x, s], [ca.sin(x) * s + s**2, ca.vertcat(x, s)])
+    pts = np.linspace(-1.0, 1.0, 9)
+    got = at_points(f, pts, 0.7)
+    ref = [np.asarray(v) for v in f(ca.DM(pts).T, 0.7)]
+    assert [v.shape for v in got] == [(1, 9), (2, 9)]
+    assert all(np.array_equal(a, b) for a, b in zip(got, ref, strict=True))
+    assert np.all(got[1][1] == 0.7)
+
+
 def test_one_point_and_one_output():
     x = ca.SX.sym("x")
     f = ca.Function("g", [x], [x**2 + 1.0])
