@@ -84,10 +84,8 @@ class Activations:
         i = min(max(bisect_right(self.t0, t) - 1, 0), len(self.t0) - 1)
         h, y0, y1, d0, d1, z0, z1, e0, e1 = self._seg[i]
         s = (t - self.t0[i]) / h
-        s2 = s * s
-        s3 = s2 * s
-        b0, b1, b2, b3 = 2 * s3 - 3 * s2 + 1, (s3 - 2 * s2 + s) * h, -2 * s3 + 3 * s2, (s3 - s2) * h
-        return b0 * y0 + b1 * d0 + b2 * y1 + b3 * d1, b0 * z0 + b1 * e0 + b2 * z1 + b3 * e1  # as hermite01
+        b0, b1, b2, b3 = hermite_basis(s, h)  # once for both activations
+        return b0 * y0 + b1 * d0 + b2 * y1 + b3 * d1, b0 * z0 + b1 * e0 + b2 * z1 + b3 * e1
 
 
 def _distinct(x: np.ndarray) -> np.ndarray:
@@ -97,13 +95,18 @@ def _distinct(x: np.ndarray) -> np.ndarray:
     return x[np.concatenate([[True], x[1:] != x[:-1]])]
 
 
-def hermite01(s, h, y0, y1, d0, d1):
-    """Cubic Hermite interpolation at s in [0, 1] of an interval of length h (floats or arrays)."""
+def hermite_basis(s, h):
+    """The weights of y0, d0, y1, d1 in cubic Hermite interpolation at s in [0, 1] of an interval
+    of length h (floats or arrays)."""
     s2 = s * s
     s3 = s2 * s
-    return (
-        (2 * s3 - 3 * s2 + 1) * y0 + (s3 - 2 * s2 + s) * h * d0 + (-2 * s3 + 3 * s2) * y1 + (s3 - s2) * h * d1
-    )
+    return 2 * s3 - 3 * s2 + 1, (s3 - 2 * s2 + s) * h, -2 * s3 + 3 * s2, (s3 - s2) * h
+
+
+def hermite01(s, h, y0, y1, d0, d1):
+    """Cubic Hermite interpolation at s in [0, 1] of an interval of length h (floats or arrays)."""
+    b0, b1, b2, b3 = hermite_basis(s, h)
+    return b0 * y0 + b1 * d0 + b2 * y1 + b3 * d1
 
 
 def _rk4(y: float, h: float, k0: float, k1: float, k2: float, u0: float, u1: float, u2: float) -> float:
