@@ -40,6 +40,7 @@ from exuchair.ema import EMASurface, activation_rate
 from exuchair.ema.cells import CELL_SIZE, EMACells
 from exuchair.kinematics import fourbar
 from exuchair.params import MIN_NODES, Params
+from ocp.buffered_call import BufferedCall
 from ocp.collocation import SCHEMES
 from ocp.derivatives import PointDynamics
 from ocp.guess import initial_guess
@@ -80,6 +81,11 @@ WARM_START = {"ipopt.warm_start_init_point": "yes", "ipopt.mu_init": 1e-6,
 # MUMPS's defaults: without its scaling 9 of the 203 polishes stop short of POLISH_TOL, with the
 # AMD ordering 3.
 STEP_MUMPS = {"ipopt.mumps_pivot_order": 0, "ipopt.mumps_permuting_scaling": 0, "ipopt.mumps_scaling": 0}
+
+
+def _solver_key(warm: bool, fallback: bool, polish: bool) -> str:
+    """The name of a LeverOCP's solver variant (``LeverOCP.solver``)."""
+    return "polish" if polish else "warm" if warm else ("cold_monotone" if fallback else "cold")
 
 
 @dataclass
@@ -151,11 +157,9 @@ class LeverOCP:
         # the phase dynamics are built on first use: a cached NLP build (ocp.nlp_cache) needs none
         self.transcription = Transcription(self._phase_functions, n, scheme, params.chair.wheel_radius)
         self._solvers: dict[str, ca.Function] = {}
+        self._calls: dict[str, BufferedCall] = {}  # each solver called on numpy arrays
         self._compiled: BuiltNLP | None = None  # NLP + compiled derivatives, with the first solver
-        # per gear: bounds as read-only arrays and as DMs (a numpy vector costs the solver call
-        # ~0.1 ms to convert, each of the six bound vectors, every solve)
-        self._bounds: dict[float | str, tuple[np.ndarray, np.ndarray, ca.DM, ca.DM]] = {}
-        self._g_bounds: tuple[ca.DM, ca.DM] | None = None
+        self._bounds: dict[float | str, tuple[np.ndarray, np.ndarray]] = {}  # per gear, read-only
         self._ipopt_options = ipopt_options or {}
         self._watch = IterationWatch(self.transcription.layout.size)  # Ctrl-C and cycles (one per OCP)
         self.build_time_s = time.perf_counter() - t0
@@ -222,14 +226,11 @@ class LeverOCP:
     def bounds(self, gear: float | str) -> tuple[np.ndarray, np.ndarray]:
         """Variable bounds for a pinned gear ratio or ``"free"`` (Eqs. 15, 23, phase bounds);
         read-only arrays, computed once per gear."""
-        return self._gear_bounds(gear)[:2]
-
-    def _gear_bounds(self, gear: float | str) -> tuple[np.ndarray, np.ndarray, ca.DM, ca.DM]:
         key = gear if gear == "free" else float(gear)
         if key not in self._bounds:
             lo, hi = self.transcription.bounds(self.limits, gear)
             lo.flags.writeable = hi.flags.writeable = False
-            self._bounds[key] = (lo, hi, ca.DM(lo), ca.DM(hi))
+            self._bounds[key] = (lo, hi)
         return self._bounds[key]
 
     # ------------------------------------------------------------------ solving
@@ -242,7 +243,7 @@ class LeverOCP:
         cold start with it (measured: the isometric B1 surface at gear 2.0 fails with the adaptive
         update at 0.1 m/s, converges with it).
         """
-        key = "polish" if polish else "warm" if warm else ("cold_monotone" if fallback else "cold")
+        key = _solver_key(warm, fallback, polish)
         if key not in self._solvers:
             opts = {"ipopt.tol": TOL, "ipopt.constr_viol_tol": TOL, "ipopt.print_level": 0,
                     "ipopt.sb": "yes", "print_time": False, "ipopt.max_iter": 3000,
@@ -271,7 +272,13 @@ class LeverOCP:
                                  "jac_g": other.get_function("nlp_jac_g"),
                                  "grad_f": other.get_function("nlp_grad_f")})
             self._solvers[key] = ca.nlpsol(f"lever_ocp_{key}", "ipopt", nlp, opts)
+            self._calls[key] = BufferedCall(self._solvers[key])
         return self._solvers[key]
+
+    def _call(self, warm: bool, fallback: bool = False, polish: bool = False) -> BufferedCall:
+        """The solver of ``solver(warm, fallback, polish)``, called on numpy arrays."""
+        self.solver(warm, fallback, polish)
+        return self._calls[_solver_key(warm, fallback, polish)]
 
     def solve(self, speed: float, slope_deg: float = 0.0, gear: float | str = 1.0,
               guess: Solution | np.ndarray | None = None, polish: bool = False) -> Solution:
@@ -279,7 +286,7 @@ class LeverOCP:
         ``polish`` (with a Solution) stops at POLISH_TOL instead of TOL."""
         if not (math.isfinite(speed) and speed > 0):
             raise ValueError(f"mean speed must be > 0 m/s, got {speed}")
-        lo, hi, lbx, ubx = self._gear_bounds(gear)
+        lo, hi = self.bounds(gear)
         pv = [speed, math.radians(slope_deg)]
         warm = isinstance(guess, Solution)
         if polish and not warm:
@@ -294,33 +301,31 @@ class LeverOCP:
             w0 = initial_guess(self.transcription, self.limits, speed, start_gear) if guess is None else guess
             extra = {}
         w0 = np.clip(w0, lo, hi)
-        solver = self.solver(warm, polish=polish)
+        solver = self._call(warm, polish=polish)
         t0 = time.perf_counter()
-        if self._g_bounds is None:
-            built = self._compiled if self._compiled is not None else self.transcription
-            self._g_bounds = (ca.DM(built.lbg), ca.DM(built.ubg))
-        lbg, ubg = self._g_bounds
+        built = self._compiled if self._compiled is not None else self.transcription
+        bounds = {"lbx": lo, "ubx": hi, "lbg": built.lbg, "ubg": built.ubg}
         with interrupt.deferred():  # Ctrl-C: IPOPT stops, then KeyboardInterrupt is raised here
             self._watch.reset()
-            sol = solver(x0=w0, p=pv, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg, **extra)
+            sol = solver(x0=w0, p=pv, **bounds, **extra)
             stats = solver.stats()
             if not warm and not stats["success"] and not interrupt.requested():  # one retry of a cold
-                solver = self.solver(False, fallback=True)  # start, monotone barrier update
+                solver = self._call(False, fallback=True)  # start, monotone barrier update
                 self._watch.reset()
-                sol = solver(x0=w0, p=pv, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
+                sol = solver(x0=w0, p=pv, **bounds)
                 stats = solver.stats()
         status = CYCLE_STATUS if self._watch.cycled else str(stats["return_status"])
         elapsed = time.perf_counter() - t0
-        w = np.asarray(sol["x"]).ravel()
+        w = sol["x"]
         L = self.transcription.layout
         return Solution(
             X1=L.get(w, "X1"), U1=L.get(w, "U1"), X2=L.get(w, "X2"), U2=L.get(w, "U2"),
             T1=float(L.get(w, "T1")[0, 0]), T2=float(L.get(w, "T2")[0, 0]),
             gear=float(L.get(w, "gear")[0, 0]),
-            objective=float(sol["f"]), speed=speed, slope_deg=slope_deg,
+            objective=float(sol["f"][0]), speed=speed, slope_deg=slope_deg,
             success=bool(stats["success"]), status=status,
             iterations=int(stats.get("iter_count", -1)), solve_time_s=elapsed,
-            w=w, lam_x=np.asarray(sol["lam_x"]).ravel(), lam_g=np.asarray(sol["lam_g"]).ravel(),
+            w=w, lam_x=sol["lam_x"], lam_g=sol["lam_g"],
             tol=POLISH_TOL if polish else TOL)
 
     def polish(self, sol: Solution, gear: float | str) -> Solution:
