@@ -2,7 +2,8 @@
 
 ``exit_with_parent`` is the other side: a worker process (e.g. of the study's process pool)
 that ends as soon as its parent is gone, so a killed command leaves no process behind;
-``worker_pool`` / ``close_pool`` make and end such pools, ``run_jobs`` spreads calls over them.
+``worker_pool`` / ``close_pool`` make and end such pools, ``DirectWorker`` is one such process fed
+without a pool's threads, ``run_jobs`` spreads calls over them.
 
 Three places need a process of their own: the EMA builder runs OpenSim in
 ``python -m exuchair.opensim_worker`` (that module says why), and the demo and the validation
@@ -133,16 +134,130 @@ def exit_with_parent() -> None:
     threading.Thread(target=watch, name="exit-with-parent", daemon=True).start()
 
 
+def _one_core_each() -> None:
+    """BLAS and OpenMP threads 1 in the workers started from now on (unless the user set them)."""
+    for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ.setdefault(var, "1")
+
+
 def worker_pool(workers: int) -> ProcessPoolExecutor:
     """A pool of ``workers`` spawned processes ('spawn': CasADi and fork do not mix), one core
     each (BLAS threads 1 unless set), that end with this process and leave Ctrl-C to it."""
     import multiprocessing as mp
     from concurrent.futures import ProcessPoolExecutor
 
-    for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
-        os.environ.setdefault(var, "1")
+    _one_core_each()
     return ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"),
                                initializer=exit_with_parent)
+
+
+class WorkerGone(RuntimeError):
+    """A DirectWorker's process ended (killed, crashed or terminated) before it answered."""
+
+
+def _serve(conn) -> None:
+    """A DirectWorker's process: answer each ``(fn, args)`` from ``conn`` with ``(True, value)``
+    or ``(False, exception)``, in order, until None or the end of the pipe."""
+    import traceback
+
+    exit_with_parent()
+    while True:
+        try:
+            job = conn.recv()
+        except EOFError:
+            return
+        if job is None:
+            return
+        fn, args = job
+        try:
+            answer = (True, fn(*args))
+        except Exception as exc:  # the caller's Future raises it, with this traceback as a note
+            exc.add_note("in the worker process:\n" + traceback.format_exc())
+            answer = (False, exc)
+        try:
+            conn.send(answer)
+        except Exception as exc:  # the value or the exception cannot be pickled
+            conn.send((False, RuntimeError(f"{fn.__name__}: its answer cannot be sent back ({exc})")))
+
+
+class DirectWorker:
+    """One spawned worker process (as ``worker_pool(1)``: one core, ends with this process, leaves
+    Ctrl-C to it) that the submitting thread feeds itself: ``submit`` has written the call into
+    the worker's pipe when it returns. A pool hands each call to two threads of its own, which
+    on a machine whose cores are all busy wait for one (4-5 ms per study task on 2 cores, while
+    this process writes the last task's cases). One call at a time: submit to an idle worker."""
+
+    def __init__(self) -> None:
+        import multiprocessing as mp
+        from collections import deque
+
+        ctx = mp.get_context("spawn")
+        self._conn, theirs = ctx.Pipe()
+        _one_core_each()
+        self._proc = ctx.Process(target=_serve, args=(theirs,), daemon=True, name="exuchair-worker")
+        self._proc.start()  # from this thread, which the worker's parent-death signal is bound to
+        theirs.close()  # the pipe ends (EOF) when the worker does
+        self._waiting: deque = deque()  # the Future of the call in the worker, if any
+        self._lock = threading.Lock()
+        self._reader = threading.Thread(target=self._read, name="exuchair-worker-reader", daemon=True)
+        self._reader.start()
+
+    @property
+    def pid(self) -> int | None:
+        return self._proc.pid
+
+    def submit(self, fn: Callable[..., Any], *args: Any):
+        """Send ``fn(*args)`` (picklable by reference) to the worker; a Future of its value."""
+        from concurrent.futures import Future
+
+        fut: Future = Future()
+        with self._lock:
+            if self._waiting:
+                raise RuntimeError("DirectWorker.submit: the worker is still busy with a call")
+            if not self._proc.is_alive():
+                raise WorkerGone(f"worker process {self._proc.pid} has ended")
+            self._waiting.append(fut)
+            self._conn.send((fn, args))
+        return fut
+
+    def _read(self) -> None:
+        while True:
+            try:
+                ok, value = self._conn.recv()
+            except (EOFError, OSError):
+                break
+            with self._lock:
+                fut = self._waiting.popleft()
+            fut.set_result(value) if ok else fut.set_exception(value)
+        self._proc.join(PARENT_POLL_S)  # its exit status for the message (it has closed the pipe)
+        with self._lock:
+            waiting, self._waiting = list(self._waiting), self._waiting.__class__()
+        for fut in waiting:
+            fut.set_exception(WorkerGone(f"worker process {self._proc.pid} ended before it answered "
+                                         f"(exit status {self._proc.exitcode})"))
+
+    def stop(self, terminate: bool = False) -> None:
+        """Tell the worker to end after its current call, or end it at once (``terminate``, after
+        Ctrl-C or an error; the call's Future then raises WorkerGone); ``join`` waits for it."""
+        if terminate:
+            self._proc.terminate()
+            return
+        try:
+            with self._lock:
+                self._conn.send(None)
+        except OSError:  # the worker is gone already
+            pass
+
+    def join(self) -> None:
+        """Wait until the worker process has ended (after ``stop``)."""
+        self._proc.join()
+        self._reader.join()
+        self._conn.close()
+
+    def close(self, terminate: bool = False) -> None:
+        """``stop`` and ``join``: returns when the process has ended."""
+        self.stop(terminate)
+        self.join()
 
 
 def run_jobs(jobs: Sequence[tuple[Callable[..., Any], tuple]], executors: Sequence[Executor]) -> list:

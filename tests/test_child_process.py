@@ -134,3 +134,76 @@ def test_run_jobs_keeps_the_jobs_order_and_uses_every_executor():
         assert sorted(names[:2]) == ["a", "b"] and names[2:] == ["b", "b"]  # a is busy with the first
         with pytest.raises(ValueError, match="bad figure"):
             run_jobs([(job, (0.0, 1)), (job, (0.0, ValueError("bad figure")))], [a, b])
+
+
+def _entered() -> float:
+    return time.time()
+
+
+def _raise_in_worker(text: str) -> None:
+    raise ValueError(text)
+
+
+def test_a_direct_worker_answers_in_order_and_raises_the_worker_s_exception():
+    """DirectWorker: the value of each call; an exception in the worker reaches the caller with
+    the worker's traceback as a note; a second call while one runs is refused, not queued."""
+    from exuchair.child_process import DirectWorker
+
+    worker = DirectWorker()
+    try:
+        assert worker.submit(divmod, 17, 5).result(timeout=60) == (3, 2)
+        with pytest.raises(ValueError, match="bad case") as info:
+            worker.submit(_raise_in_worker, "bad case").result(timeout=60)
+        assert "in the worker process" in "".join(getattr(info.value, "__notes__", []))
+        busy = worker.submit(time.sleep, 0.5)
+        with pytest.raises(RuntimeError, match="still busy"):
+            worker.submit(divmod, 1, 1)
+        assert busy.result(timeout=60) is None and worker.submit(divmod, 7, 2).result(timeout=60) == (3, 1)
+    finally:
+        worker.close()
+    assert not worker._proc.is_alive()
+
+
+def test_a_direct_worker_starts_its_call_while_the_submitting_process_holds_the_gil():
+    """The study's reason for DirectWorker: the call is in the worker's pipe when submit returns,
+    so the worker starts it at once although the caller then keeps the GIL in native code for
+    0.4 s (as its case writes keep it busy). A pool's own threads could only send it afterwards."""
+    import ctypes
+
+    from exuchair.child_process import DirectWorker
+
+    worker = DirectWorker()
+    try:
+        worker.submit(divmod, 1, 1).result(timeout=60)  # the worker is up
+        fut = worker.submit(_entered)
+        sent = time.time()
+        ctypes.PyDLL(None).usleep(400_000)  # keeps the GIL: no other thread of this process runs
+        assert fut.result(timeout=60) - sent < 0.2
+    finally:
+        worker.close()
+
+
+def test_a_killed_or_terminated_direct_worker_fails_its_call_and_leaves_no_thread():
+    """A worker that dies in a call (a crash) and one ended by close(terminate=True) (the study's
+    Ctrl-C path): the call's Future raises WorkerGone, the process and the reader thread end."""
+    import os
+    import signal
+
+    from exuchair.child_process import DirectWorker, WorkerGone
+
+    before = set(threading.enumerate())
+    for how in ("kill", "terminate"):
+        worker = DirectWorker()
+        worker.submit(divmod, 1, 1).result(timeout=60)
+        fut = worker.submit(time.sleep, 60)
+        if how == "kill":
+            os.kill(worker.pid, signal.SIGKILL)
+            with pytest.raises(WorkerGone, match="ended before it answered"):
+                fut.result(timeout=30)
+        worker.close(terminate=True)
+        with pytest.raises(WorkerGone):
+            fut.result(timeout=0)
+        with pytest.raises(WorkerGone, match="has ended"):
+            worker.submit(divmod, 1, 1)
+        assert not worker._proc.is_alive()
+    assert not [t for t in set(threading.enumerate()) - before if t.is_alive()]

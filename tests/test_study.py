@@ -168,6 +168,45 @@ def test_a_freed_slot_gets_its_next_task_before_the_cases_are_written():
     assert events == ["submit 0", "submit 1", "record 1", "record 1.5"]
 
 
+def test_a_slot_without_a_ready_task_prepares_once_while_others_solve():
+    """At the study's tail a free slot runs its ``prepare`` (the figures' imports) once, and only
+    while another slot still solves; a failing ``prepare`` does not stop the study, and the
+    slot takes tasks again afterwards. A lone slot never prepares (the report follows at once)."""
+    from concurrent.futures import Future
+
+    from ocp.study.run import TaskResult
+
+    spec = ConfigSpec("B2", "", {}, None, "B2")
+    tasks = [Task(0, spec, 1.0, level_steps(0.1), {}), Task(1, spec, 1.5, level_steps(0.1), {}, parent=0),
+             Task(2, spec, 1.25, level_steps(0.1), {}, parent=0)]
+    events: list[str] = []
+
+    def submit(name):
+        def run(task):
+            events.append(f"{name} {task.tid}")
+            fut = Future()
+            fut.set_result(TaskResult(task.tid, [], final=object(), failure=None, build_s=0.0,
+                                      solve_s=0.0, solves=1))
+            return fut
+        return run
+
+    def prepare():
+        events.append("b prepares")
+        fut = Future()
+        fut.set_exception(ImportError("no matplotlib here"))
+        return fut
+
+    a, b = Slot("a", submit("a")), Slot("b", submit("b"), prepare)
+    Scheduler(tasks, [a, b], on_record=lambda rec: None).run()
+    # a takes the head, b has nothing yet: it prepares; the two children go to a (b still
+    # prepares when the first is released) and then to b
+    assert events == ["a 0", "b prepares", "a 1", "b 2"] and b.prepare is None and not b.preparing
+    events.clear()
+    alone = Slot("c", submit("c"), prepare)
+    Scheduler(tasks[:1], [alone], on_record=lambda rec: None).run()
+    assert events == ["c 0"]
+
+
 def test_chains_nearest_the_lever_speed_limit_go_first():
     """plan gives every task of a chain v/i_r of its fastest level case; a free slot takes the
     highest first within its own configuration (i_r 0.5 to 1.0 m/s before i_r 1.5 to 1.0 m/s)."""

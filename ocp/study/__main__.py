@@ -87,7 +87,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         raise UsageError(f"--versus {args.versus}: no study index.json there")
     check_sizes(grid, args.workers if not args.scheduler else 1)
     with folder_lock(out, "--out"):  # a second study on the same folder refuses at once
-        backend = DaskBackend(args.scheduler) if args.scheduler else LocalBackend(args.workers)
+        backend = DaskBackend(args.scheduler) if args.scheduler \
+            else LocalBackend(args.workers, _prepare(args))
         try:  # after Ctrl-C or an error no worker is left running
             _solve_and_report(grid, out, args, backend)
         except BaseException:
@@ -95,6 +96,15 @@ def main(argv: Sequence[str] | None = None) -> int:
             raise
         backend.close()
     return 0
+
+
+def _prepare(args):
+    """What a local worker does first when it waits at the study's tail: the figures' imports."""
+    if args.no_report:
+        return None
+    from ocp.study.report import prepare_figures  # not at the top: the workers import this module
+
+    return prepare_figures
 
 
 def _solve_and_report(grid, out: Path, args, backend) -> None:

@@ -307,6 +307,12 @@ def write_versus(out: Path, grid: Grid, entries: Entries, other_dir: Path) -> Pa
     return out / "versus.md"
 
 
+def prepare_figures() -> None:
+    """Import what drawing the study's figures needs (matplotlib: 0.35-0.4 s), e.g. in a worker
+    that waits at the study's tail while another solves the last chain."""
+    from ocp.study import figures  # noqa: F401
+
+
 def draw(name: str, *args) -> Path | None:
     """Draw the study figure of ``ocp.study.figures.<name>(*args)``: its path, or None when the
     study lacks its cases. Called by name, so that a process that only hands figures to its

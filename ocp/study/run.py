@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
-from exuchair.child_process import close_pool, worker_pool
+from exuchair.child_process import DirectWorker
 from exuchair.cli import UsageError
 from exuchair.fileio import atomic_write_text
 from ocp.continuation import (
@@ -178,11 +178,14 @@ def plan(grid: Grid, todo: set[Case]) -> list[Task]:
 
 # ====================================================================== execution backends
 class Slot:
-    """One place a task can run (a one-process pool, or one thread of a Dask worker)."""
+    """One place a task can run (a local worker process, or one thread of a Dask worker).
+    ``prepare``: work for the slot's worker the first time no task is ready for it (the study's
+    tail), e.g. the report's imports; it returns a Future, like ``submit``."""
 
-    def __init__(self, name: str, submit: Callable[[Task], Any]):
-        self.name, self.submit = name, submit
+    def __init__(self, name: str, submit: Callable[[Task], Any], prepare: Callable[[], Any] | None = None):
+        self.name, self.submit, self.prepare = name, submit, prepare
         self.busy = False
+        self.preparing = False  # busy with ``prepare``
         self.cached: OrderedDict[str, None] = OrderedDict()  # mirror of the worker's LRU
 
     def note(self, key: str) -> None:
@@ -193,19 +196,25 @@ class Slot:
 
 
 class LocalBackend:
-    """``--workers N`` single-process pools ('spawn': CasADi and fork do not mix)."""
+    """``--workers N`` spawned worker processes ('spawn': CasADi and fork do not mix), each fed
+    directly by the scheduler (``exuchair.child_process.DirectWorker``)."""
 
-    def __init__(self, workers: int):
-        self.pools = [worker_pool(1) for _ in range(workers)]  # end with this process, ignore Ctrl-C
-        self.slots = [Slot(f"local-{k}", (lambda t, p=p: p.submit(run_task, t)))
+    def __init__(self, workers: int, prepare: Callable[[], Any] | None = None):
+        """``prepare``: a function (picklable by reference) each worker runs once when it first
+        has no task while others still solve, e.g. ``ocp.study.report.prepare_figures``."""
+        self.pools = [DirectWorker() for _ in range(workers)]  # end with this process, ignore Ctrl-C
+        self.slots = [Slot(f"local-{k}", (lambda t, p=p: p.submit(run_task, t)),
+                           (lambda p=p: p.submit(prepare)) if prepare is not None else None)
                       for k, p in enumerate(self.pools)]
         self.description = f"local process pool, {workers} worker(s)"
         self.executors = self.pools  # where other work can run (the study's figures)
 
     def close(self, terminate: bool = False) -> None:
-        """Shut the pools down (``exuchair.child_process.close_pool``)."""
+        """End the workers (after their calls, or at once: ``terminate``), all at the same time."""
         for p in self.pools:
-            close_pool(p, terminate)
+            p.stop(terminate)
+        for p in self.pools:
+            p.join()
 
 
 class DaskBackend:
@@ -284,12 +293,16 @@ class Scheduler:
         for slot in self.slots:
             if not slot.busy:
                 task = self.choose(slot)
-                if task is None:
+                if task is not None:
+                    self.ready.remove(task.tid)
+                    slot.note(task.spec.key)
+                    fut = slot.submit(task)
+                elif slot.prepare is not None and any(s.busy for s in self.slots):
+                    fut, slot.prepare = slot.prepare(), None  # once, while others still solve
+                    slot.preparing = True
+                else:
                     continue
-                self.ready.remove(task.tid)
                 slot.busy = True
-                slot.note(task.spec.key)
-                fut = slot.submit(task)
                 fut.add_done_callback(lambda f, s=slot: self.events.put((s, f)))
             running += slot.busy
         return running
@@ -323,6 +336,11 @@ class Scheduler:
         while running:
             slot, fut = self.events.get()
             slot.busy = False
+            if slot.preparing:  # its outcome does not matter to the study (the report sees it)
+                slot.preparing = False
+                fut.exception()
+                running = self._dispatch()
+                continue
             res: TaskResult = fut.result()  # a worker crash propagates
             self._account(res)
             if res.final is not None:
@@ -331,6 +349,9 @@ class Scheduler:
                     self.ready.append(child)
             self.tasks[res.tid].start = None  # free the warm start
             running = self._dispatch()  # before the case files are written: workers do not wait
+            if res.records and hasattr(os, "sched_yield"):  # and the worker just sent its task
+                os.sched_yield()  # starts now, not after this process's time slice (1-3 ms less
+                # per task when both cores are busy: the other worker and these writes)
             for rec in res.records:
                 self.on_record(rec)
             if res.final is None:
