@@ -66,12 +66,17 @@ CONVERGED = "Solve_Succeeded"  # IPOPT's status of a solve that met its tol
 # phase entered sooner and left later, until the constraint violation falls below 1e-3) shortened
 # the chains that end infeasible: with ocp.continuation's time-scaled starts the study took 15948
 # instead of 17401 iterations, its failing chains 1906 instead of 2689, with the same NA cases and
-# cells (README, "Performance").
+# cells (README, "Performance"). In the restoration phase the monotone barrier update: the
+# adaptive one chose a barrier parameter near 2.5e-8 right after entering it (from 4.5e-2) and
+# then crept with steps near 1e-6 for about 50 iterations (B2 i_r 0.5 at 1.0 m/s: 171 -> 86
+# iterations to IPOPT's infeasibility verdict). The three studies' iterations 15614 -> 15177,
+# 18378 -> 15352 (isometric: B1 i_r 0.5 no longer runs into the 3000-iteration cap) and 12637 ->
+# 12653, with the same NA cases and every converged cell within 8.1e-8.
 WARM_START = {"ipopt.warm_start_init_point": "yes", "ipopt.mu_init": 1e-6,
               "ipopt.warm_start_bound_push": 1e-9, "ipopt.warm_start_mult_bound_push": 1e-9,
               "ipopt.warm_start_slack_bound_push": 1e-9,
               "ipopt.corrector_type": "affine", "ipopt.skip_corr_if_neg_curv": "no",
-              "ipopt.expect_infeasible_problem": "yes"}
+              "ipopt.expect_infeasible_problem": "yes", "ipopt.resto.mu_strategy": "monotone"}
 
 # MUMPS options of the continuation steps (cold and warm solves), not of the polish: the
 # approximate minimum degree ordering and no scaling of the KKT matrix. Measured on the as-built

@@ -33,9 +33,11 @@ needs_opensim = pytest.mark.skipif(importlib.util.find_spec("opensim") is None,
 WITHOUT_CORRECTOR = {"ipopt.corrector_type": "none", "ipopt.skip_corr_if_neg_curv": "yes"}
 # MUMPS's own defaults (IPOPT's), which ocp.problem.STEP_MUMPS replaces in the continuation steps
 MUMPS_DEFAULTS = {"ipopt.mumps_pivot_order": 7, "ipopt.mumps_permuting_scaling": 7, "ipopt.mumps_scaling": 77}
-# ... and its heuristics for infeasible problems and STEP_MUMPS too: every step as the study solved
-# it when C3's i_r 0.5 chain cycled (tests/test_iteration_callback.py)
-BEFORE_THE_CORRECTOR = {**WITHOUT_CORRECTOR, "ipopt.expect_infeasible_problem": "no", **MUMPS_DEFAULTS}
+# ... and its heuristics for infeasible problems, its monotone barrier update in the restoration
+# phase and STEP_MUMPS too: every step as the study solved it when C3's i_r 0.5 chain cycled
+# (tests/test_iteration_callback.py)
+BEFORE_THE_CORRECTOR = {**WITHOUT_CORRECTOR, "ipopt.expect_infeasible_problem": "no",
+                        "ipopt.resto.mu_strategy": "adaptive", **MUMPS_DEFAULTS}
 
 
 def loaded_by(modules: str, among: tuple[str, ...]) -> set[str]:

@@ -8,7 +8,7 @@ one continuation chain (``ocp.continuation``), cut into tasks at the recorded sp
                     \\--> slope 1 deg at 0.1 .. 0.5 m/s, then 2, 3, 4 deg
 
 Each task warm-starts from the Solution its predecessor returned, so the numbers are those of
-one uninterrupted chain, wherever the tasks run. Tasks run on worker slots: a local process pool
+one uninterrupted chain, wherever the tasks run. Tasks run on worker slots: local worker processes
 (``--workers N``, default) or the workers of a Dask cluster (``--scheduler ADDRESS``). A worker
 builds one LeverOCP per configuration and keeps it (the build is the expensive part); the client
 sends each task preferably to a slot that already holds its configuration.
