@@ -23,6 +23,7 @@ import sys
 import tempfile
 import threading
 import time
+from collections import deque
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -151,6 +152,9 @@ def worker_pool(workers: int) -> ProcessPoolExecutor:
                                initializer=exit_with_parent)
 
 
+EXIT_STATUS_WAIT_S = 0.2  # how long a DirectWorker's reader waits for a gone worker's exit status [s]
+
+
 class WorkerGone(RuntimeError):
     """A DirectWorker's process ended (killed, crashed or terminated) before it answered."""
 
@@ -177,7 +181,8 @@ def _serve(conn) -> None:
         try:
             conn.send(answer)
         except Exception as exc:  # the value or the exception cannot be pickled
-            conn.send((False, RuntimeError(f"{fn.__name__}: its answer cannot be sent back ({exc})")))
+            name = getattr(fn, "__name__", repr(fn))
+            conn.send((False, RuntimeError(f"{name}: its answer cannot be sent back ({exc})")))
 
 
 class DirectWorker:
@@ -189,7 +194,6 @@ class DirectWorker:
 
     def __init__(self) -> None:
         import multiprocessing as mp
-        from collections import deque
 
         ctx = mp.get_context("spawn")
         self._conn, theirs = ctx.Pipe()
@@ -216,8 +220,8 @@ class DirectWorker:
                 raise RuntimeError("DirectWorker.submit: the worker is still busy with a call")
             if not self._proc.is_alive():
                 raise WorkerGone(f"worker process {self._proc.pid} has ended")
+            self._conn.send((fn, args))  # an argument that cannot be pickled raises here, unsent
             self._waiting.append(fut)
-            self._conn.send((fn, args))
         return fut
 
     def _read(self) -> None:
@@ -229,9 +233,9 @@ class DirectWorker:
             with self._lock:
                 fut = self._waiting.popleft()
             fut.set_result(value) if ok else fut.set_exception(value)
-        self._proc.join(PARENT_POLL_S)  # its exit status for the message (it has closed the pipe)
+        self._proc.join(EXIT_STATUS_WAIT_S)  # its exit status, for the message (the pipe has ended)
         with self._lock:
-            waiting, self._waiting = list(self._waiting), self._waiting.__class__()
+            waiting, self._waiting = list(self._waiting), deque()
         for fut in waiting:
             fut.set_exception(WorkerGone(f"worker process {self._proc.pid} ended before it answered "
                                          f"(exit status {self._proc.exitcode})"))

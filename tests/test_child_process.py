@@ -146,7 +146,8 @@ def _raise_in_worker(text: str) -> None:
 
 def test_a_direct_worker_answers_in_order_and_raises_the_worker_s_exception():
     """DirectWorker: the value of each call; an exception in the worker reaches the caller with
-    the worker's traceback as a note; a second call while one runs is refused, not queued."""
+    the worker's traceback as a note; a second call while one runs is refused, not queued; a
+    call that cannot be pickled is refused before anything reaches the worker."""
     from exuchair.child_process import DirectWorker
 
     worker = DirectWorker()
@@ -159,6 +160,9 @@ def test_a_direct_worker_answers_in_order_and_raises_the_worker_s_exception():
         with pytest.raises(RuntimeError, match="still busy"):
             worker.submit(divmod, 1, 1)
         assert busy.result(timeout=60) is None and worker.submit(divmod, 7, 2).result(timeout=60) == (3, 1)
+        with pytest.raises(Exception, match="pickle"):  # refused unsent: the worker stays free
+            worker.submit(divmod, lambda: 1, 2)
+        assert worker.submit(divmod, 9, 4).result(timeout=60) == (2, 1)
     finally:
         worker.close()
     assert not worker._proc.is_alive()
