@@ -12,6 +12,7 @@ import warnings
 from contextlib import contextmanager
 from pathlib import Path
 
+import casadi as ca
 import pytest
 from conftest import gone_within, sigint_as_in_a_terminal
 
@@ -140,3 +141,32 @@ def test_workers_are_bounded(tmp_path, workers, capsys):
                             str(workers)], prog="study") == 2
     assert f"--workers {workers} is too large: at most 64" in capsys.readouterr().err
     assert not (tmp_path / "s").exists()
+
+
+class _SignalsInsideCasADi:
+    """Converted by CasADi (``__SX__``), it sends this process SIGINT from inside the call, the
+    way a Ctrl-C lands while the momentum bound's CasADi dynamics are built."""
+
+    def __SX__(self):
+        os.kill(os.getpid(), signal.SIGINT)
+        return ca.SX(2.0)
+
+
+def test_ctrl_c_inside_casadi_while_the_bound_is_computed_interrupts_the_study(tmp_path, monkeypatch):
+    """CasADi swallows a KeyboardInterrupt raised inside its calls (the study then ran to its
+    end with exit status 0: 2 in 6 runs of the Ctrl-C test above once the workers started before
+    the bound); run_study defers the signal over the bound and raises it afterwards."""
+    import ocp.study.run as study_run
+
+    real = study_run.decided_cases
+
+    def decided_with_ctrl_c(grid, cases):
+        ca.SX.sym("x") * _SignalsInsideCasADi()
+        return real(grid, cases)
+
+    monkeypatch.setattr(study_run, "decided_cases", decided_with_ctrl_c)
+    backend = type("NoWorkers", (), {"slots": [], "description": "no workers"})()
+    out = tmp_path / "study"
+    with pytest.raises(KeyboardInterrupt):
+        study_run.run_study(load_grid(_grid(tmp_path)), out, backend, progress=False, log=lambda *a: None)
+    assert not (out / "index.json").exists()

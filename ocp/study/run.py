@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
+from exuchair import interrupt
 from exuchair.child_process import DirectWorker
 from exuchair.cli import UsageError
 from exuchair.fileio import atomic_write_text
@@ -378,7 +379,8 @@ def run_study(grid: Grid, out: Path, backend, progress: bool = True, log=print) 
     entries = scan(out, grid)
     all_cases = grid.cases()
     todo = {c for c in all_cases if c not in entries}
-    decided = decided_cases(grid, todo)
+    with interrupt.deferred():  # Ctrl-C while the bound's CasADi dynamics are built: raised
+        decided = decided_cases(grid, todo)  # after them (CasADi swallows it inside its calls)
     tasks = plan(grid, todo - set(decided))
     log(f"study: {len(all_cases)} cases, {len(entries)} already stored in {out}, {len(todo)} to solve "
         f"({len(decided)} decided NA before IPOPT) in {len(tasks)} tasks on {backend.description}")
