@@ -178,7 +178,7 @@ def test_a_direct_worker_starts_its_call_while_the_submitting_process_holds_the_
 
     worker = DirectWorker()
     try:
-        worker.submit(divmod, 1, 1).result(timeout=60)  # the worker is up
+        worker.submit(_entered).result(timeout=60)  # the worker is up and has imported this module
         fut = worker.submit(_entered)
         sent = time.time()
         ctypes.PyDLL(None).usleep(400_000)  # keeps the GIL: no other thread of this process runs
