@@ -167,6 +167,10 @@ def test_ctrl_c_inside_casadi_while_the_bound_is_computed_interrupts_the_study(t
     monkeypatch.setattr(study_run, "decided_cases", decided_with_ctrl_c)
     backend = type("NoWorkers", (), {"slots": [], "description": "no workers"})()
     out = tmp_path / "study"
-    with pytest.raises(KeyboardInterrupt):
-        study_run.run_study(load_grid(_grid(tmp_path)), out, backend, progress=False, log=lambda *a: None)
+    before = signal.signal(signal.SIGINT, signal.default_int_handler)  # as in a terminal: a runner
+    try:  # started in the background has SIGINT ignored
+        with pytest.raises(KeyboardInterrupt):
+            study_run.run_study(load_grid(_grid(tmp_path)), out, backend, progress=False, log=lambda *a: None)
+    finally:
+        signal.signal(signal.SIGINT, before)
     assert not (out / "index.json").exists()
