@@ -203,19 +203,19 @@ class LocalBackend:
     def __init__(self, workers: int, prepare: Callable[[], Any] | None = None):
         """``prepare``: a function (picklable by reference) each worker runs once when it first
         has no task while others still solve, e.g. ``ocp.study.report.prepare_figures``."""
-        self.pools = [DirectWorker() for _ in range(workers)]  # end with this process, ignore Ctrl-C
-        self.slots = [Slot(f"local-{k}", (lambda t, p=p: p.submit(run_task, t)),
-                           (lambda p=p: p.submit(prepare)) if prepare is not None else None)
-                      for k, p in enumerate(self.pools)]
+        self.workers = [DirectWorker() for _ in range(workers)]  # end with this process, ignore Ctrl-C
+        self.slots = [Slot(f"local-{k}", (lambda t, w=w: w.submit(run_task, t)),
+                           (lambda w=w: w.submit(prepare)) if prepare is not None else None)
+                      for k, w in enumerate(self.workers)]
         self.description = f"local process pool, {workers} worker(s)"
-        self.executors = self.pools  # where other work can run (the study's figures)
+        self.executors = self.workers  # where other work can run (the study's figures)
 
     def close(self, terminate: bool = False) -> None:
         """End the workers (after their calls, or at once: ``terminate``), all at the same time."""
-        for p in self.pools:
-            p.stop(terminate)
-        for p in self.pools:
-            p.join()
+        for w in self.workers:
+            w.stop(terminate)
+        for w in self.workers:
+            w.join()
 
 
 class DaskBackend:
