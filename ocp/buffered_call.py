@@ -48,7 +48,7 @@ class BufferedCall:
     def _array(self, k: int, value) -> np.ndarray:
         if value is None:
             return self._defaults[k]
-        a = np.ascontiguousarray(np.asarray(value, dtype=float).ravel(order="F"))
+        a = np.asarray(value, dtype=float).ravel(order="F")  # contiguous: what the buffer reads
         if a.size != self._defaults[k].size:
             raise ValueError(f"BufferedCall: input {self._in[k]} of {self.f.name()} has {a.size} "
                              f"values, expected {self._defaults[k].size}")

@@ -161,8 +161,7 @@ class LeverOCP:
                              b.durations(2))
         # the phase dynamics are built on first use: a cached NLP build (ocp.nlp_cache) needs none
         self.transcription = Transcription(self._phase_functions, n, scheme, params.chair.wheel_radius)
-        self._solvers: dict[str, ca.Function] = {}
-        self._calls: dict[str, BufferedCall] = {}  # each solver called on numpy arrays
+        self._calls: dict[str, BufferedCall] = {}  # each solver variant, called on numpy arrays
         self._compiled: BuiltNLP | None = None  # NLP + compiled derivatives, with the first solver
         self._bounds: dict[float | str, tuple[np.ndarray, np.ndarray]] = {}  # per gear, read-only
         self._ipopt_options = ipopt_options or {}
@@ -249,7 +248,7 @@ class LeverOCP:
         update at 0.1 m/s, converges with it).
         """
         key = _solver_key(warm, fallback, polish)
-        if key not in self._solvers:
+        if key not in self._calls:
             opts = {"ipopt.tol": TOL, "ipopt.constr_viol_tol": TOL, "ipopt.print_level": 0,
                     "ipopt.sb": "yes", "print_time": False, "ipopt.max_iter": 3000,
                     "ipopt.mu_strategy": "monotone" if fallback else "adaptive",
@@ -271,14 +270,13 @@ class LeverOCP:
                 opts.update(self._compiled.options)
             else:
                 nlp = self.transcription.nlp
-                if self._solvers:  # reuse the derivative functions generated for the other variant
-                    other = next(iter(self._solvers.values()))
+                if self._calls:  # reuse the derivative functions generated for the other variant
+                    other = next(iter(self._calls.values())).f
                     opts.update({"hess_lag": other.get_function("nlp_hess_l"),
                                  "jac_g": other.get_function("nlp_jac_g"),
                                  "grad_f": other.get_function("nlp_grad_f")})
-            self._solvers[key] = ca.nlpsol(f"lever_ocp_{key}", "ipopt", nlp, opts)
-            self._calls[key] = BufferedCall(self._solvers[key])
-        return self._solvers[key]
+            self._calls[key] = BufferedCall(ca.nlpsol(f"lever_ocp_{key}", "ipopt", nlp, opts))
+        return self._calls[key].f
 
     def _call(self, warm: bool, fallback: bool = False, polish: bool = False) -> BufferedCall:
         """The solver of ``solver(warm, fallback, polish)``, called on numpy arrays."""
