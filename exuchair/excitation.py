@@ -48,28 +48,26 @@ class Activations:
         k = u / act.t_act + (1.0 - u) / act.t_deact  # Eqs. 12-13: a' = k(t) (u - a)
         ts[:, 0] -= eps
         ts[:, -1] += eps
-        dt = ((t1 - t0) / substeps).tolist()
-        kl, ul = k.tolist(), u.tolist()
-        y = [float(r.a_ago[0]), float(r.a_ant[0])]
-        T0, H, Y0, Y1, D0, D1 = [], [], [[], []], [[], []], [[], []], [[], []]
-        for i in range(t0.size):
-            h = dt[i]
-            for j in range(0, 2 * substeps, 2):
-                T0.append(ts[i, j])
-                H.append(h)
-                for m in range(2):
-                    K, U = kl[m][i], ul[m][i]
-                    y0 = y[m]
-                    y1 = _rk4(y0, h, K[j], K[j + 1], K[j + 2], U[j], U[j + 1], U[j + 2])
-                    Y0[m].append(y0)
-                    Y1[m].append(y1)
-                    D0[m].append(K[j] * (U[j] - y0))
-                    D1[m].append(K[j + 2] * (U[j + 2] - y1))
-                    y[m] = y1
-        self.t0 = T0
+        # substep j of an interval spans its stages 2j, 2j+1, 2j+2; flattened in time order
+        h = np.repeat((t1 - t0) / substeps, substeps)
+        K, U = (np.stack([v[:, :, 2 * j:2 * j + 3] for j in range(substeps)], axis=2).reshape(2, -1, 3)
+                for v in (k, u))
+        alpha, beta = _rk4_affine(h, K, U)  # each step: y1 = alpha y0 + beta
+        y0 = np.empty_like(alpha)
+        for m, first in enumerate((r.a_ago[0], r.a_ant[0])):  # the recursion, in floats
+            ym, y = [], float(first)
+            for al, be in zip(alpha[m].tolist(), beta[m].tolist(), strict=True):
+                ym.append(y)
+                y = al * y + be
+            y0[m] = ym
+        y1 = alpha * y0 + beta
+        d0, d1 = K[:, :, 0] * (U[:, :, 0] - y0), K[:, :, 2] * (U[:, :, 2] - y1)  # slopes at both ends
+        T0 = ts[:, 0:2 * substeps:2].ravel()
+        self.t0 = T0.tolist()
         # per substep: h, then y0, y1, d0, d1 of a_ago and of a_ant (one tuple read per call of ``at``)
-        self._seg = list(zip(H, Y0[0], Y1[0], D0[0], D1[0], Y0[1], Y1[1], D0[1], D1[1], strict=True))
-        self._arr = [np.asarray(v) for v in (T0, H, Y0, Y1, D0, D1)]
+        cols = (h, y0[0], y1[0], d0[0], d1[0], y0[1], y1[1], d0[1], d1[1])
+        self._seg = list(zip(*(v.tolist() for v in cols), strict=True))
+        self._arr = [T0, h, y0, y1, d0, d1]
 
     def evaluate(self, t) -> np.ndarray:
         """Activations at times t [s], shape (2, n)."""
@@ -109,13 +107,15 @@ def hermite01(s, h, y0, y1, d0, d1):
     return b0 * y0 + b1 * d0 + b2 * y1 + b3 * d1
 
 
-def _rk4(y: float, h: float, k0: float, k1: float, k2: float, u0: float, u1: float, u2: float) -> float:
-    """One classical Runge-Kutta step of y' = k(t) (u(t) - y), stage values at t, t + h/2, t + h."""
-    s1 = k0 * (u0 - y)
-    s2 = k1 * (u1 - y - 0.5 * h * s1)
-    s3 = k1 * (u1 - y - 0.5 * h * s2)
-    s4 = k2 * (u2 - y - h * s3)
-    return y + h * (s1 + 2.0 * s2 + 2.0 * s3 + s4) / 6.0
+def _rk4_affine(h: np.ndarray, K: np.ndarray, U: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """One classical Runge-Kutta step of the linear y' = k(t) (u(t) - y) is affine in its start:
+    y1 = alpha y0 + beta. Stage values of k and u at t, t + h/2, t + h in K[..., 0:3], U[..., 0:3]."""
+    k0, k1, k2, u0, u1, u2 = K[..., 0], K[..., 1], K[..., 2], U[..., 0], U[..., 1], U[..., 2]
+    c1, d1 = k0 * u0, -k0  # the stage slopes s = c + d y0
+    c2, d2 = k1 * (u1 - 0.5 * h * c1), -k1 * (1.0 + 0.5 * h * d1)
+    c3, d3 = k1 * (u1 - 0.5 * h * c2), -k1 * (1.0 + 0.5 * h * d2)
+    c4, d4 = k2 * (u2 - h * c3), -k2 * (1.0 + h * d3)
+    return 1.0 + h * (d1 + 2.0 * d2 + 2.0 * d3 + d4) / 6.0, h * (c1 + 2.0 * c2 + 2.0 * c3 + c4) / 6.0
 
 
 class FastSurface:

@@ -13,7 +13,6 @@ import errno
 import fcntl
 import io
 import os
-import tempfile
 import zipfile
 import zlib
 from collections.abc import Iterator, Mapping
@@ -102,6 +101,8 @@ def check_distinct(*paths: str | Path | None) -> None:
 
 def _temp_for(path: Path, data: bytes) -> str:
     """Write ``data`` to a new temporary file beside ``path``; returns its name."""
+    import tempfile  # here: 5 ms of start-up (random, shutil, bz2, lzma) for commands that only read
+
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=path.parent)
     try:
         os.fchmod(fd, 0o666 & ~_umask())  # mkstemp creates 0600; give the usual file mode

@@ -22,6 +22,9 @@ import numpy as np
 from exuchair.params import Params
 from exuchair.pointwise import at_points
 
+BISECTIONS = 60  # at most, refining an end of the feasible interval (to 1e-12 rad)
+LOOKAHEAD = 8  # halvings decided by one vectorized test of their 2^8 - 1 possible midpoints
+
 
 class KinematicsError(ValueError):
     """The four-bar chain cannot close, or closes nowhere within the joint limits."""
@@ -100,6 +103,7 @@ class FourBar:
         self.f_angles = ca.Function("fourbar_angles", [gamma], [alpha, beta, da, db, dda, ddb],
                                     ["gamma"], ["alpha", "beta", "dalpha", "dbeta", "ddalpha", "ddbeta"])
         self.f_cos_beta = ca.Function("fourbar_cos_beta", [gamma], [cos_beta])
+        self.f_limits = ca.Function("fourbar_limits", [gamma], [cos_beta, alpha, beta])  # Eq. 23's test
         pts = chain_points(g, gamma, alpha, beta)
         names = sorted(pts)
         self._point_names = names
@@ -152,13 +156,12 @@ class FourBar:
     def within_limits(self, gamma) -> np.ndarray:
         """True where the chain closes and shoulder and elbow respect Eq. 23."""
         gamma = np.atleast_1d(np.asarray(gamma, dtype=float))
-        ok = self.closes(gamma)
-        if not ok.any():
-            return ok
-        out = at_points(self.f_angles, np.where(ok, gamma, gamma[ok][0]))
-        alpha, beta = out[0].ravel(), out[1].ravel()
+        if gamma.size == 0:
+            return np.zeros(0, dtype=bool)
+        cos_beta, alpha, beta = (v.ravel() for v in at_points(self.f_limits, gamma))  # NaN where open
         (a0, a1), (b0, b1) = self.params.bounds.alpha_range, self.params.bounds.beta_range
-        return ok & (alpha >= a0) & (alpha <= a1) & (beta >= b0) & (beta <= b1)
+        with np.errstate(invalid="ignore"):
+            return (np.abs(cos_beta) <= 1.0) & (alpha >= a0) & (alpha <= a1) & (beta >= b0) & (beta <= b1)
 
     def feasible_interval(self, samples: int = 2001) -> tuple[float, float]:
         """The widest contiguous gamma interval [rad] in which the chain closes within the
@@ -169,14 +172,31 @@ class FourBar:
 
 
 def _refine(fb: FourBar, inside: float, outside: float) -> float:
-    for _ in range(60):
-        mid = 0.5 * (inside + outside)
-        if fb.within_limits(mid)[0]:
-            inside = mid
-        else:
-            outside = mid
-        if abs(outside - inside) < 1e-12:
-            break
+    """Bisection of [inside, outside] to 1e-12 rad (at most BISECTIONS halvings), the midpoints
+    of the next LOOKAHEAD halvings tested in one call: every midpoint either outcome can lead
+    to, so the walk takes exactly the steps, and returns exactly the point, of plain bisection
+    (64 calls of ``within_limits`` become 8; 0.9 of its 1.4 ms a call is CasADi's call)."""
+    done = 0
+    while done < BISECTIONS:
+        pairs, mids = [(inside, outside)], []
+        for _ in range(LOOKAHEAD):  # the tree of reachable intervals, level by level
+            level = []
+            for a, b in pairs:
+                m = 0.5 * (a + b)
+                mids.append(m)
+                level += [(m, b), (a, m)]  # m inside, m outside
+            pairs = level
+        ok = fb.within_limits(np.array(mids))
+        node = 0  # index of the current interval's midpoint in the tree (heap order)
+        for _ in range(LOOKAHEAD):
+            mid = mids[node]
+            if ok[node]:
+                inside, node = mid, 2 * node + 1
+            else:
+                outside, node = mid, 2 * node + 2
+            done += 1
+            if abs(outside - inside) < 1e-12 or done == BISECTIONS:
+                return inside
     return inside
 
 

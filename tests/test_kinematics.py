@@ -11,7 +11,7 @@ from conftest import ALL_CONFIGS
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from exuchair.kinematics import FourBar, KinematicsError, fourbar
+from exuchair.kinematics import FourBar, KinematicsError, _refine, fourbar
 from exuchair.params import Params, configuration
 
 # B2 feasible lever interval [deg] with the SPEC defaults (regression; regenerate with
@@ -120,6 +120,49 @@ def test_feasible_endpoints_on_active_limit(name: str) -> None:
     outside = fb.within_limits(np.array([lo - 1e-9, hi + 1e-9]))
     assert inside.all() and not outside.any()
     assert fb.within_limits(grid(fb, 501)).all()
+
+
+def _plain_bisection(fb: FourBar, inside: float, outside: float) -> float:
+    """One within_limits call per halving, as the lookahead walk must reproduce."""
+    for _ in range(60):
+        mid = 0.5 * (inside + outside)
+        if fb.within_limits(mid)[0]:
+            inside = mid
+        else:
+            outside = mid
+        if abs(outside - inside) < 1e-12:
+            break
+    return inside
+
+
+@pytest.mark.parametrize("name", ALL_CONFIGS)
+def test_feasible_ends_are_exactly_those_of_plain_bisection(name: str) -> None:
+    """The lookahead refinement returns plain bisection's point bit for bit, from the grid's
+    brackets of both ends and from brackets 2 rad wide (more halvings than one lookahead)."""
+    fb = FourBar(configuration(name))
+    lo, hi = fb.feasible_interval()
+    g = np.linspace(-np.pi, np.pi, 2001)  # the interval's grid: its ends' brackets
+    i_lo, i_hi = np.searchsorted(g, lo), np.searchsorted(g, hi, side="right") - 1
+    brackets = [(g[i_lo], g[i_lo - 1]), (g[i_hi], g[i_hi + 1]), (0.5 * (lo + hi), lo - 2.0),
+                (0.5 * (lo + hi), hi + 2.0)]
+    walked = [_refine(fb, a, b) for a, b in brackets]
+    assert walked == [_plain_bisection(fb, a, b) for a, b in brackets]
+    assert walked[:2] == [lo, hi]
+
+
+def test_within_limits_is_the_angle_test_of_eq_23() -> None:
+    """True exactly where the chain closes and alpha, beta lie in their ranges, over the whole
+    circle (open chains, closed ones outside the limits, and the feasible interval)."""
+    p = configuration("B2")
+    fb = fourbar(p)
+    g = np.linspace(-np.pi, np.pi, 4001)
+    closes = fb.closes(g)
+    expect = np.zeros(g.size, dtype=bool)
+    a = fb.angles(g[closes])
+    (a0, a1), (b0, b1) = p.bounds.alpha_range, p.bounds.beta_range
+    expect[closes] = (a["alpha"] >= a0) & (a["alpha"] <= a1) & (a["beta"] >= b0) & (a["beta"] <= b1)
+    assert 0 < expect.sum() < closes.sum() < g.size  # all three kinds of angle occur
+    np.testing.assert_array_equal(fb.within_limits(g), expect)
 
 
 def test_feasible_interval_regression_b2() -> None:
