@@ -12,6 +12,8 @@ import sys
 import warnings
 from collections.abc import Callable, Sequence
 
+from exuchair import interrupt
+
 EXIT_BAD_INPUT = 2
 EXIT_INTERRUPTED = 130
 # Errors that mean "the input cannot describe a case", reported as one line. ValueError covers
@@ -41,10 +43,11 @@ def quiet_library_warnings() -> None:
 def run(main: Callable[[Sequence[str] | None], int], argv: Sequence[str] | None = None,
         prog: str = "exuchair") -> int:
     """Run a command's ``main``; input errors become one line on stderr and status 2, Ctrl-C
-    becomes "interrupted" and status 130."""
+    becomes "interrupted" and status 130, also one that CasADi swallowed (``interrupt.watched``)."""
     quiet_library_warnings()
     try:
-        return main(argv)
+        with interrupt.watched():
+            return main(argv)
     except (UsageError, *INPUT_ERRORS) as exc:
         msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
         print(f"{prog}: error: {msg}", file=sys.stderr)

@@ -8,6 +8,7 @@ reference).
 from __future__ import annotations
 
 import importlib.util
+import os
 import signal
 import subprocess
 import sys
@@ -54,6 +55,17 @@ def sigint_as_in_a_terminal() -> None:
     foreground job has it (a runner started in the background passes SIGINT ignored, and an
     ignored SIGINT is inherited through exec, so Python would never see the signal)."""
     signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
+class SignalsInsideCasADi:
+    """Converted by CasADi (``__SX__``), it sends this process SIGINT from inside the call, the
+    way a Ctrl-C lands while CasADi converts its arguments (building dynamics, an NLP, a bound)."""
+
+    def __SX__(self):
+        import casadi as ca
+
+        os.kill(os.getpid(), signal.SIGINT)
+        return ca.SX(2.0)
 
 
 def alive(pid: int) -> bool:

@@ -12,10 +12,12 @@ import threading
 import time
 from pathlib import Path
 
+import casadi as ca
 import pytest
-from conftest import sigint_as_in_a_terminal
+from conftest import SignalsInsideCasADi, sigint_as_in_a_terminal
 
 from exuchair import DATA_DIR, interrupt
+from exuchair.cli import EXIT_INTERRUPTED, run
 
 SHIPPED = DATA_DIR / "demo" / "result_B2_1.75_1.0.npz"
 EARLIER = b"an earlier result\n"
@@ -40,6 +42,59 @@ def test_no_sigint_no_interrupt():
     with interrupt.deferred():
         pass
     assert not interrupt.requested()
+
+
+def test_casadi_swallows_a_keyboard_interrupt_raised_while_it_converts_an_argument(python_sigint):
+    """Why ``watched()`` exists: the KeyboardInterrupt dies inside CasADi's overload matching and
+    comes out as a TypeError (a numpy array's conversion, ``DM_from_array``, is Python code too)."""
+    with pytest.raises(TypeError):
+        ca.SX.sym("x") * SignalsInsideCasADi()
+
+
+def test_an_error_caused_by_a_swallowed_interrupt_is_reported_as_the_interrupt(python_sigint):
+    with pytest.raises(KeyboardInterrupt):
+        with interrupt.watched():
+            ca.SX.sym("x") * SignalsInsideCasADi()
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # restored
+
+
+def test_a_swallowed_interrupt_is_raised_before_the_next_solve(python_sigint):
+    """Code that handles the CasADi error and goes on (a bad cache file is rebuilt) meets the
+    interrupt on entering the next deferred() block, before its native call starts."""
+    ran = []
+    with pytest.raises(KeyboardInterrupt):
+        with interrupt.watched():
+            try:
+                ca.SX.sym("x") * SignalsInsideCasADi()
+            except TypeError:
+                pass
+            with interrupt.deferred():
+                ran.append("solve")
+    assert ran == []
+
+
+def test_a_command_whose_interrupt_casadi_swallowed_exits_130(python_sigint, capsys):
+    def main(argv):
+        try:
+            ca.SX.sym("x") * SignalsInsideCasADi()
+        except TypeError:
+            pass
+        return 0  # the command went on to its end
+
+    assert run(main, [], prog="cmd") == EXIT_INTERRUPTED
+    assert capsys.readouterr().err == "cmd: interrupted\n"
+
+
+def test_watched_without_sigint_changes_nothing(python_sigint):
+    with interrupt.watched():
+        with interrupt.deferred():
+            pass
+        assert signal.getsignal(signal.SIGINT) is not signal.default_int_handler  # watched owns it
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    assert run(lambda argv: 0, []) == 0
+    with pytest.raises(KeyboardInterrupt):  # outside: Python's own behaviour again
+        os.kill(os.getpid(), signal.SIGINT)
+        time.sleep(1)
 
 
 class _Stderr:

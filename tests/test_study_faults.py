@@ -14,7 +14,7 @@ from pathlib import Path
 
 import casadi as ca
 import pytest
-from conftest import gone_within, sigint_as_in_a_terminal
+from conftest import SignalsInsideCasADi, gone_within, sigint_as_in_a_terminal
 
 from exuchair.cli import run
 from ocp.study.__main__ import main as study_main
@@ -143,15 +143,6 @@ def test_workers_are_bounded(tmp_path, workers, capsys):
     assert not (tmp_path / "s").exists()
 
 
-class _SignalsInsideCasADi:
-    """Converted by CasADi (``__SX__``), it sends this process SIGINT from inside the call, the
-    way a Ctrl-C lands while the momentum bound's CasADi dynamics are built."""
-
-    def __SX__(self):
-        os.kill(os.getpid(), signal.SIGINT)
-        return ca.SX(2.0)
-
-
 def test_ctrl_c_inside_casadi_while_the_bound_is_computed_interrupts_the_study(tmp_path, monkeypatch):
     """CasADi swallows a KeyboardInterrupt raised inside its calls (the study then ran to its
     end with exit status 0: 2 in 6 runs of the Ctrl-C test above once the workers started before
@@ -161,7 +152,7 @@ def test_ctrl_c_inside_casadi_while_the_bound_is_computed_interrupts_the_study(t
     real = study_run.decided_cases
 
     def decided_with_ctrl_c(grid, cases):
-        ca.SX.sym("x") * _SignalsInsideCasADi()
+        ca.SX.sym("x") * SignalsInsideCasADi()
         return real(grid, cases)
 
     monkeypatch.setattr(study_run, "decided_cases", decided_with_ctrl_c)
