@@ -13,6 +13,7 @@ import time
 from pathlib import Path
 
 import casadi as ca
+import numpy as np
 import pytest
 from conftest import SignalsInsideCasADi, sigint_as_in_a_terminal
 
@@ -150,6 +151,33 @@ def test_ctrl_c_during_ipopt_ends_the_solve(tmp_path):
     assert err.strip().splitlines()[-1] == "python -m ocp.solve: interrupted"
     assert "Traceback" not in err and "1.50 m/s" not in err  # stopped before the chain's end
     assert out.read_bytes() == EARLIER
+
+
+def test_ctrl_c_at_any_moment_of_a_solves_start_interrupts_it(tmp_path):
+    """SIGINT at 12 moments of ocp.solve's first 0.6 s (imports, the momentum bound, the NLP
+    load, the first solves). Before ``interrupt.watched`` 8 of 50 such moments ended with status
+    0 (CasADi had swallowed the interrupt; the result was written) or 1 (a SystemError from
+    ``DM.__array__``). Now each ends as Python ends at a Ctrl-C during the imports (killed by
+    SIGINT) or, from the first line of ``main`` on, with "interrupted" and 130; never with a
+    result."""
+    out = tmp_path / "result.npz"
+    out.write_bytes(EARLIER)
+    cmd = [sys.executable, "-m", "ocp.solve", "--config", "B2", "--gear", "1.75", "--speed", "1.0", "--quiet",
+           "-o", str(out)]
+    codes = []
+    for delay in np.linspace(0.15, 0.6, 12):
+        proc = subprocess.Popen(cmd, cwd=tmp_path, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                                preexec_fn=sigint_as_in_a_terminal)
+        time.sleep(delay)
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=60)
+        codes.append(proc.returncode)
+        last = err.decode(errors="replace").strip().splitlines()[-1:]
+        assert proc.returncode in (130, -signal.SIGINT), (delay, proc.returncode, last)
+        if proc.returncode == 130:
+            assert last == ["python -m ocp.solve: interrupted"], (delay, last)
+    assert out.read_bytes() == EARLIER
+    assert 130 in codes  # some moments fell after the imports
 
 
 def test_ctrl_c_during_a_long_replay(tmp_path):
