@@ -350,8 +350,7 @@ class ChairModel:
         each; m, rad, m/s, rad/s) consistent with every joint, rolling and the clutch at the
         minimal state ``s`` (the chair at x, the chain closed at gamma)."""
         g, p = self.fourbar.geometry, self.params
-        ang = self.fourbar.angles(s.gamma)
-        al, be, da, db = (float(ang[k][0]) for k in ("alpha", "beta", "dalpha", "dbeta"))
+        al, be, da, db = self.fourbar.at(float(s.gamma))
         gm, gd, x, xd = s.gamma, s.gamma_dot, s.x, s.x_dot
         R = p.chair.eom_radius
         cu, lu, cf = g.upper_arm_com, g.upper_arm, g.forearm_com

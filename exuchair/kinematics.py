@@ -7,16 +7,21 @@ axis), the elbow angle beta the flexion of the forearm relative to the upper arm
 positive counter-clockwise; the elbow always flexes (beta >= 0), which picks the human
 assembly of the two possible ones.
 
-The chain is written once as CasADi expressions; the numpy interface evaluates the same
-CasADi functions, so the optimizer and the simulator see the same numbers.
+The chain is written once (``chain_angles``, ``chain_points``) over a namespace of sin, cos,
+acos and atan2: CasADi's for the symbolic functions that the OCP and the numpy interface
+evaluate (so the optimizer and the simulator see the same numbers), Python's ``math`` for one
+point (``FourBar.at``, a replay's initial state, whose derivatives come from the closure's 2x2
+velocity equations and agree with CasADi's to round-off, tested). CasADi is imported on first
+use: a replay never loads it (0.03 s of its start-up).
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import cached_property, lru_cache
+from types import ModuleType
 
-import casadi as ca
 import numpy as np
 
 from exuchair.params import Params
@@ -54,8 +59,11 @@ class Geometry:
                         u.upper_arm.com, u.forearm.com, lv.com)
 
 
-def chain_angles(g: Geometry, gamma):
-    """alpha, beta [rad] closing the chain at lever angle gamma (CasADi or float input)."""
+def chain_angles(g: Geometry, gamma, ca: ModuleType | None = None):
+    """alpha, beta [rad] and cos(beta) closing the chain at lever angle gamma, in the functions
+    of ``ca``: CasADi (default; symbols or numbers) or ``math`` (floats)."""
+    if ca is None:
+        import casadi as ca  # here, not at the top: module doc
     px, py = g.pivot
     hx = px + g.hand * ca.sin(gamma)
     hy = py + g.hand * ca.cos(gamma)
@@ -67,12 +75,15 @@ def chain_angles(g: Geometry, gamma):
     return alpha, beta, cos_beta
 
 
-def chain_points(g: Geometry, gamma, alpha, beta) -> dict[str, tuple]:
-    """Joint and CoM positions [m] in the chair frame from lever, shoulder and elbow angles.
+def chain_points(g: Geometry, gamma, alpha, beta, ca: ModuleType | None = None) -> dict[str, tuple]:
+    """Joint and CoM positions [m] in the chair frame from lever, shoulder and elbow angles (in
+    the functions of ``ca``, as ``chain_angles``).
 
     ``hand`` is reached through the arm, ``hand_lever`` along the lever; they coincide
     wherever alpha, beta close the chain.
     """
+    if ca is None:
+        import casadi as ca
     px, py = g.pivot
     arm = (ca.sin(alpha), -ca.cos(alpha))  # unit vectors of upper arm, forearm, lever
     fore = (ca.sin(alpha + beta), -ca.cos(alpha + beta))
@@ -91,24 +102,74 @@ def chain_points(g: Geometry, gamma, alpha, beta) -> dict[str, tuple]:
 
 
 class FourBar:
-    """Kinematics of one parameter set, built once: angles, derivatives, points, limits."""
+    """Kinematics of one parameter set: angles, derivatives, points, limits (the CasADi
+    functions built once, on first use)."""
 
     def __init__(self, p: Params):
         self.params = p
-        self.geometry = g = Geometry.of(p)
+        self.geometry = Geometry.of(p)
+        self._intervals: dict[int, tuple[float, float]] = {}  # feasible_interval by sample count
+
+    @cached_property
+    def _functions(self) -> dict:
+        import casadi as ca
+
+        g = self.geometry
         gamma = ca.SX.sym("gamma")
-        alpha, beta, cos_beta = chain_angles(g, gamma)
+        alpha, beta, cos_beta = chain_angles(g, gamma, ca)
         da, db = ca.jacobian(alpha, gamma), ca.jacobian(beta, gamma)
         dda, ddb = ca.jacobian(da, gamma), ca.jacobian(db, gamma)
-        self.f_angles = ca.Function("fourbar_angles", [gamma], [alpha, beta, da, db, dda, ddb],
-                                    ["gamma"], ["alpha", "beta", "dalpha", "dbeta", "ddalpha", "ddbeta"])
-        self.f_cos_beta = ca.Function("fourbar_cos_beta", [gamma], [cos_beta])
-        self.f_limits = ca.Function("fourbar_limits", [gamma], [cos_beta, alpha, beta])  # Eq. 23's test
-        pts = chain_points(g, gamma, alpha, beta)
+        pts = chain_points(g, gamma, alpha, beta, ca)
         names = sorted(pts)
-        self._point_names = names
-        self.f_points = ca.Function("fourbar_points", [gamma], [ca.vertcat(*pts[k]) for k in names])
-        self._intervals: dict[int, tuple[float, float]] = {}  # feasible_interval by sample count
+        return {
+            "angles": ca.Function("fourbar_angles", [gamma], [alpha, beta, da, db, dda, ddb], ["gamma"],
+                                  ["alpha", "beta", "dalpha", "dbeta", "ddalpha", "ddbeta"]),
+            "cos_beta": ca.Function("fourbar_cos_beta", [gamma], [cos_beta]),
+            "limits": ca.Function("fourbar_limits", [gamma], [cos_beta, alpha, beta]),  # Eq. 23's test
+            "points": ca.Function("fourbar_points", [gamma], [ca.vertcat(*pts[k]) for k in names]),
+            "point_names": names,
+        }
+
+    @property
+    def f_angles(self):
+        """CasADi function gamma -> alpha, beta and their first and second derivatives."""
+        return self._functions["angles"]
+
+    @property
+    def f_cos_beta(self):
+        """CasADi function gamma -> cos(beta) (|cos beta| <= 1 where the chain closes)."""
+        return self._functions["cos_beta"]
+
+    @property
+    def f_limits(self):
+        """CasADi function gamma -> cos(beta), alpha, beta: what Eq. 23's test reads."""
+        return self._functions["limits"]
+
+    @property
+    def f_points(self):
+        """CasADi function gamma -> the joint and CoM positions (``point_names`` order)."""
+        return self._functions["points"]
+
+    @property
+    def point_names(self) -> list[str]:
+        """Names of the outputs of ``f_points`` (``chain_points``' keys, sorted)."""
+        return self._functions["point_names"]
+
+    # ---- one point, Python floats (no CasADi)
+    def at(self, gamma: float) -> tuple[float, float, float, float]:
+        """alpha, beta [rad] and dalpha/dgamma, dbeta/dgamma [-] at one lever angle: the chain in
+        Python's math, the derivatives from the hand's velocity along both paths (lever, arm)."""
+        g = self.geometry
+        try:
+            alpha, beta, _ = chain_angles(g, gamma, math)
+        except ValueError:  # math.acos: the hand is out of the arm's reach
+            raise self._open_chain(gamma) from None
+        lu, lf, fa = g.upper_arm, g.forearm, alpha + beta
+        # lu (cos a, sin a) a' + lf (cos fa, sin fa) fa' = L (cos g, -sin g); determinant lu lf sin b
+        sb = math.sin(beta)
+        da = g.hand * math.sin(fa + gamma) / (lu * sb)
+        dfa = -g.hand * math.sin(alpha + gamma) / (lf * sb)
+        return alpha, beta, da, dfa - da
 
     # ---- symbolic interface (for dynamics and the OCP)
     def symbolic(self, gamma):
@@ -131,10 +192,10 @@ class FourBar:
         """Joint positions [m], each of shape (n, 2), chair frame."""
         gamma = np.atleast_1d(np.asarray(gamma, dtype=float))
         if gamma.size == 0:
-            return {k: np.empty((0, 2)) for k in self._point_names}
+            return {k: np.empty((0, 2)) for k in self.point_names}
         self.check_closes(gamma)
         out = at_points(self.f_points, gamma)
-        return {k: v.T for k, v in zip(self._point_names, out, strict=True)}
+        return {k: v.T for k, v in zip(self.point_names, out, strict=True)}
 
     def closes(self, gamma) -> np.ndarray:
         """True where the shoulder-hand distance is reachable by the arm."""
@@ -149,9 +210,11 @@ class FourBar:
         gamma = np.atleast_1d(gamma)
         bad = ~self.closes(gamma)
         if bad.any():
-            raise KinematicsError(
-                f"four-bar cannot close at gamma = {np.degrees(gamma[bad][0]):.2f} deg "
-                f"(hand out of the arm's reach for L = {self.geometry.hand} m)")
+            raise self._open_chain(float(gamma[bad][0]))
+
+    def _open_chain(self, gamma: float) -> KinematicsError:
+        return KinematicsError(f"four-bar cannot close at gamma = {math.degrees(gamma):.2f} deg "
+                               f"(hand out of the arm's reach for L = {self.geometry.hand} m)")
 
     def within_limits(self, gamma) -> np.ndarray:
         """True where the chain closes and shoulder and elbow respect Eq. 23."""

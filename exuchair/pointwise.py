@@ -9,9 +9,12 @@ which computes the same numbers bit for bit (tests/test_pointwise.py).
 from __future__ import annotations
 
 from functools import lru_cache
+from typing import TYPE_CHECKING
 
-import casadi as ca
 import numpy as np
+
+if TYPE_CHECKING:
+    import casadi as ca
 
 MAPS_KEPT = 64  # mapped functions kept for reuse, by function and number of points
 

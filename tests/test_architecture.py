@@ -7,6 +7,8 @@ remove it. Exceptions are listed here with their reason, so that one is never si
 from __future__ import annotations
 
 import ast
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -151,7 +153,7 @@ def test_exceptions_name_real_code():
 HEAVY = ("casadi", "exudyn", "matplotlib", "scipy", "tqdm", "PIL", "opensim", "distributed")
 STARTUP = {
     "exuchair": set(),  # the package itself: nothing heavy
-    "exuchair.replay": {"casadi", "exudyn"},  # matplotlib only for --report
+    "exuchair.replay": {"exudyn"},  # matplotlib only for --report; CasADi never (below)
     "ocp.solve": {"casadi"},  # matplotlib only for --plot
 }
 
@@ -159,3 +161,15 @@ STARTUP = {
 @pytest.mark.parametrize("module", sorted(STARTUP))
 def test_startup_imports(module):
     assert loaded_by(module, HEAVY) == STARTUP[module]
+
+
+def test_a_replay_never_loads_casadi():
+    """Not at import, and not while it runs: the four-bar at a point in Python's math, the
+    surface by its numpy cells (exuchair.kinematics, exuchair.ema; 0.03 s of start-up)."""
+    code = ("import runpy, sys; sys.argv = ['replay', 'results/ocp/result_B2_1.75_1.0.npz', '--json']\n"
+            "try:\n    runpy.run_module('exuchair.replay', run_name='__main__')\n"
+            "except SystemExit as e:\n    assert e.code == 0, e.code\n"
+            "print('casadi' in sys.modules)")
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, timeout=120)
+    assert run.returncode == 0, run.stderr
+    assert run.stdout.split()[-1] == "False"

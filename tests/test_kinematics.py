@@ -165,6 +165,26 @@ def test_within_limits_is_the_angle_test_of_eq_23() -> None:
     np.testing.assert_array_equal(fb.within_limits(g), expect)
 
 
+@pytest.mark.parametrize("name", ALL_CONFIGS)
+def test_point_evaluation_agrees_with_casadi(name: str) -> None:
+    """FourBar.at (Python's math, derivatives from the closure's velocity equations) against the
+    CasADi functions (derivatives by AD) over the feasible interval: two derivations."""
+    fb = fourbar(configuration(name))
+    g = grid(fb, 41)
+    a = fb.angles(g)
+    got = np.array([fb.at(float(x)) for x in g])
+    for k, key in enumerate(("alpha", "beta", "dalpha", "dbeta")):
+        np.testing.assert_allclose(got[:, k], a[key], rtol=0, atol=1e-12 * max(1.0, np.abs(a[key]).max()))
+
+
+def test_point_evaluation_of_an_open_chain_raises() -> None:
+    fb = fourbar(configuration("B2"))
+    g = np.linspace(-np.pi, np.pi, 721)
+    gamma = float(g[~fb.closes(g)][0])
+    with pytest.raises(KinematicsError, match="cannot close"):
+        fb.at(gamma)
+
+
 def test_feasible_interval_regression_b2() -> None:
     lo, hi = fourbar(configuration("B2")).feasible_interval()
     assert np.degrees([lo, hi]) == pytest.approx(B2_INTERVAL_DEG, abs=1e-3)

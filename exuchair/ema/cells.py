@@ -18,15 +18,21 @@ derivatives (``ocp.derivatives``) take each point's cell coefficients as an inpu
 picks them (a table read, never differentiated: they are constant on a cell) and ``torque_max``
 evaluates the polynomial. Inputs are clamped to the grid as in ``EMASurface.casadi``, by bounds
 the coefficients carry: the code of ``torque_max`` is the same for every surface.
+
+CasADi is imported inside the methods that build with it, so that a replay (numpy cells,
+``hermite_cells``) never loads it (0.03 s of its start-up).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import cached_property
+from typing import TYPE_CHECKING
 
-import casadi as ca
 import numpy as np
+
+if TYPE_CHECKING:
+    import casadi as ca
 
 # 1-D cubic Hermite: coefficients of p(s) = sum_i a_i s^i from [p(0), p(1), p'(0), p'(1)]
 HERMITE = np.array([[1.0, 0.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0],
@@ -49,6 +55,8 @@ class EMACells:
     @staticmethod
     def of_spline(spline: ca.Function, gamma: np.ndarray, gamma_dot: np.ndarray) -> EMACells:
         """The cells of ``spline`` [gamma, gamma_dot] -> [2 torques] [N m] on the given grid."""
+        import casadi as ca  # here, not at the top: module doc
+
         x = ca.SX.sym("x", 2)
         y = spline(x)
         jac = ca.jacobian(y, x)
@@ -72,6 +80,8 @@ class EMACells:
         """[i + 1/2, j + 1/2] -> the column of cell (i, j): a degree-0 B-spline on the cell
         indices, which reads the table in place (an MX constant is copied at every call). It is
         evaluated only at cell centres: CasADi's degree-0 B-spline aborts on a knot."""
+        import casadi as ca
+
         knots = [list(range(self.gamma.size)), list(range(self.gamma_dot.size))]  # cell k: [k, k + 1]
         return ca.Function.bspline("ema_cell", knots, self.table.ravel(order="F").tolist(), [0, 0],
                                    CELL_SIZE, {})
@@ -79,6 +89,8 @@ class EMACells:
     def lookup(self, gamma: ca.MX, gamma_dot: ca.MX) -> ca.MX:
         """Coefficient columns (CELL_SIZE x n) of the cells holding n points (1 x n rows each),
         a point outside the grid taking its nearest edge cell."""
+        import casadi as ca
+
         i = ca.low(ca.DM(self.gamma), gamma)  # cell indices, clamped to the grid's cells
         j = ca.low(ca.DM(self.gamma_dot), gamma_dot)
         return self._column.map(gamma.numel())(ca.vertcat(i, j) + 0.5)
@@ -87,6 +99,8 @@ class EMACells:
     def torque_max(c, gamma, gamma_dot):
         """(tau_ago_max, tau_ant_max) [N m] at (gamma [rad], gamma_dot [rad/s]) from the point's cell
         coefficients ``c`` (a CELL_SIZE column, ``lookup``); SX or MX."""
+        import casadi as ca
+
         g = ca.fmin(ca.fmax(gamma, c[4]), c[5])
         gd = ca.fmin(ca.fmax(gamma_dot, c[6]), c[7])
         s, t = (g - c[0]) * c[2], (gd - c[1]) * c[3]
