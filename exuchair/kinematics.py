@@ -21,11 +21,15 @@ import math
 from dataclasses import dataclass
 from functools import cached_property, lru_cache
 from types import ModuleType
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
 from exuchair.params import Params
 from exuchair.pointwise import at_points
+
+if TYPE_CHECKING:
+    import casadi
 
 BISECTIONS = 60  # at most, refining an end of the feasible interval (to 1e-12 rad)
 LOOKAHEAD = 8  # halvings decided by one vectorized test of their 2^8 - 1 possible midpoints
@@ -101,6 +105,16 @@ def chain_points(g: Geometry, gamma, alpha, beta, ca: ModuleType | None = None) 
     }
 
 
+class _ChainFunctions(NamedTuple):
+    """The chain's CasADi functions of gamma (``FourBar``, built on first use)."""
+
+    angles: casadi.Function  # alpha, beta and their first and second derivatives
+    cos_beta: casadi.Function  # |cos beta| <= 1 where the chain closes
+    limits: casadi.Function  # cos beta, alpha, beta: what Eq. 23's test reads
+    points: casadi.Function  # the joint and CoM positions, in the order of point_names
+    point_names: list[str]  # chain_points' keys, sorted
+
+
 class FourBar:
     """Kinematics of one parameter set: angles, derivatives, points, limits (the CasADi
     functions built once, on first use)."""
@@ -111,7 +125,7 @@ class FourBar:
         self._intervals: dict[int, tuple[float, float]] = {}  # feasible_interval by sample count
 
     @cached_property
-    def _functions(self) -> dict:
+    def _fn(self) -> _ChainFunctions:
         import casadi as ca
 
         g = self.geometry
@@ -121,39 +135,12 @@ class FourBar:
         dda, ddb = ca.jacobian(da, gamma), ca.jacobian(db, gamma)
         pts = chain_points(g, gamma, alpha, beta, ca)
         names = sorted(pts)
-        return {
-            "angles": ca.Function("fourbar_angles", [gamma], [alpha, beta, da, db, dda, ddb], ["gamma"],
-                                  ["alpha", "beta", "dalpha", "dbeta", "ddalpha", "ddbeta"]),
-            "cos_beta": ca.Function("fourbar_cos_beta", [gamma], [cos_beta]),
-            "limits": ca.Function("fourbar_limits", [gamma], [cos_beta, alpha, beta]),  # Eq. 23's test
-            "points": ca.Function("fourbar_points", [gamma], [ca.vertcat(*pts[k]) for k in names]),
-            "point_names": names,
-        }
-
-    @property
-    def f_angles(self):
-        """CasADi function gamma -> alpha, beta and their first and second derivatives."""
-        return self._functions["angles"]
-
-    @property
-    def f_cos_beta(self):
-        """CasADi function gamma -> cos(beta) (|cos beta| <= 1 where the chain closes)."""
-        return self._functions["cos_beta"]
-
-    @property
-    def f_limits(self):
-        """CasADi function gamma -> cos(beta), alpha, beta: what Eq. 23's test reads."""
-        return self._functions["limits"]
-
-    @property
-    def f_points(self):
-        """CasADi function gamma -> the joint and CoM positions (``point_names`` order)."""
-        return self._functions["points"]
-
-    @property
-    def point_names(self) -> list[str]:
-        """Names of the outputs of ``f_points`` (``chain_points``' keys, sorted)."""
-        return self._functions["point_names"]
+        return _ChainFunctions(
+            ca.Function("fourbar_angles", [gamma], [alpha, beta, da, db, dda, ddb], ["gamma"],
+                        ["alpha", "beta", "dalpha", "dbeta", "ddalpha", "ddbeta"]),
+            ca.Function("fourbar_cos_beta", [gamma], [cos_beta]),
+            ca.Function("fourbar_limits", [gamma], [cos_beta, alpha, beta]),
+            ca.Function("fourbar_points", [gamma], [ca.vertcat(*pts[k]) for k in names]), names)
 
     # ---- one point, Python floats (no CasADi)
     def at(self, gamma: float) -> tuple[float, float, float, float]:
@@ -174,35 +161,35 @@ class FourBar:
     # ---- symbolic interface (for dynamics and the OCP)
     def symbolic(self, gamma):
         """(alpha, beta, dalpha/dgamma, dbeta/dgamma) as CasADi expressions of ``gamma``."""
-        out = self.f_angles(gamma)
+        out = self._fn.angles(gamma)
         return out[0], out[1], out[2], out[3]
 
     # ---- numpy interface
     def angles(self, gamma) -> dict[str, np.ndarray]:
         """alpha, beta [rad] and their first and second derivatives w.r.t. gamma."""
         gamma = np.atleast_1d(np.asarray(gamma, dtype=float))
-        keys = self.f_angles.name_out()
+        keys = self._fn.angles.name_out()
         if gamma.size == 0:  # CasADi would read an empty input as gamma = 0
             return {k: np.empty(0) for k in keys}
         self.check_closes(gamma)
-        out = at_points(self.f_angles, gamma)
+        out = at_points(self._fn.angles, gamma)
         return {k: v.ravel() for k, v in zip(keys, out, strict=True)}
 
     def points(self, gamma) -> dict[str, np.ndarray]:
         """Joint positions [m], each of shape (n, 2), chair frame."""
         gamma = np.atleast_1d(np.asarray(gamma, dtype=float))
         if gamma.size == 0:
-            return {k: np.empty((0, 2)) for k in self.point_names}
+            return {k: np.empty((0, 2)) for k in self._fn.point_names}
         self.check_closes(gamma)
-        out = at_points(self.f_points, gamma)
-        return {k: v.T for k, v in zip(self.point_names, out, strict=True)}
+        out = at_points(self._fn.points, gamma)
+        return {k: v.T for k, v in zip(self._fn.point_names, out, strict=True)}
 
     def closes(self, gamma) -> np.ndarray:
         """True where the shoulder-hand distance is reachable by the arm."""
         gamma = np.atleast_1d(np.asarray(gamma, dtype=float))
         if gamma.size == 0:
             return np.zeros(0, dtype=bool)
-        c = at_points(self.f_cos_beta, gamma)[0].ravel()
+        c = at_points(self._fn.cos_beta, gamma)[0].ravel()
         return np.abs(c) <= 1.0
 
     def check_closes(self, gamma) -> None:
@@ -221,7 +208,7 @@ class FourBar:
         gamma = np.atleast_1d(np.asarray(gamma, dtype=float))
         if gamma.size == 0:
             return np.zeros(0, dtype=bool)
-        cos_beta, alpha, beta = (v.ravel() for v in at_points(self.f_limits, gamma))  # NaN where open
+        cos_beta, alpha, beta = (v.ravel() for v in at_points(self._fn.limits, gamma))  # NaN where open
         (a0, a1), (b0, b1) = self.params.bounds.alpha_range, self.params.bounds.beta_range
         with np.errstate(invalid="ignore"):
             return (np.abs(cos_beta) <= 1.0) & (alpha >= a0) & (alpha <= a1) & (beta >= b0) & (beta <= b1)

@@ -39,6 +39,19 @@ def test_sigint_inside_deferred_is_raised_after_the_block(python_sigint):
         time.sleep(1)
 
 
+def test_an_error_after_a_sigint_inside_deferred_is_reported_as_the_interrupt(python_sigint):
+    """A native call that the same Ctrl-C ended with an error (a compiler killed by the SIGINT of
+    its process group) comes out as the interrupt; without a SIGINT the error stays an error."""
+    with pytest.raises(KeyboardInterrupt):
+        with interrupt.deferred():
+            os.kill(os.getpid(), signal.SIGINT)
+            time.sleep(0.05)
+            raise RuntimeError("gcc: killed")
+    with pytest.raises(RuntimeError, match="gcc"):
+        with interrupt.deferred():
+            raise RuntimeError("gcc: failed")
+
+
 def test_no_sigint_no_interrupt():
     with interrupt.deferred():
         pass
