@@ -88,11 +88,6 @@ WARM_START = {"ipopt.warm_start_init_point": "yes", "ipopt.mu_init": 1e-6,
 STEP_MUMPS = {"ipopt.mumps_pivot_order": 0, "ipopt.mumps_permuting_scaling": 0, "ipopt.mumps_scaling": 0}
 
 
-def _solver_key(warm: bool, fallback: bool, polish: bool) -> str:
-    """The name of a LeverOCP's solver variant (``LeverOCP.solver``)."""
-    return "polish" if polish else "warm" if warm else ("cold_monotone" if fallback else "cold")
-
-
 @dataclass
 class Solution:
     """Raw NLP solution of one solve, with everything needed to warm-start the next."""
@@ -247,7 +242,11 @@ class LeverOCP:
         cold start with it (measured: the isometric B1 surface at gear 2.0 fails with the adaptive
         update at 0.1 m/s, converges with it).
         """
-        key = _solver_key(warm, fallback, polish)
+        return self._call(warm, fallback, polish).f
+
+    def _call(self, warm: bool, fallback: bool = False, polish: bool = False) -> BufferedCall:
+        """The variant of ``solver``, called on numpy arrays; built on first use."""
+        key = "polish" if polish else "warm" if warm else ("cold_monotone" if fallback else "cold")
         if key not in self._calls:
             opts = {"ipopt.tol": TOL, "ipopt.constr_viol_tol": TOL, "ipopt.print_level": 0,
                     "ipopt.sb": "yes", "print_time": False, "ipopt.max_iter": 3000,
@@ -276,12 +275,7 @@ class LeverOCP:
                                  "jac_g": other.get_function("nlp_jac_g"),
                                  "grad_f": other.get_function("nlp_grad_f")})
             self._calls[key] = BufferedCall(ca.nlpsol(f"lever_ocp_{key}", "ipopt", nlp, opts))
-        return self._calls[key].f
-
-    def _call(self, warm: bool, fallback: bool = False, polish: bool = False) -> BufferedCall:
-        """The solver of ``solver(warm, fallback, polish)``, called on numpy arrays."""
-        self.solver(warm, fallback, polish)
-        return self._calls[_solver_key(warm, fallback, polish)]
+        return self._calls[key]
 
     def solve(self, speed: float, slope_deg: float = 0.0, gear: float | str = 1.0,
               guess: Solution | np.ndarray | None = None, polish: bool = False) -> Solution:
