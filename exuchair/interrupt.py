@@ -45,12 +45,6 @@ def _may_own(expected) -> bool:
     return main and signal.getsignal(signal.SIGINT) in expected
 
 
-def _raise_if_unhandled() -> None:
-    if _state["unhandled"]:
-        _state["unhandled"] = False
-        raise KeyboardInterrupt
-
-
 @contextmanager
 def watched() -> Iterator[None]:
     """A command's whole run: SIGINT raises KeyboardInterrupt and is remembered, so one that
@@ -83,7 +77,9 @@ def deferred() -> Iterator[None]:
     swallowed."""
     own = _state["depth"] == 0 and _may_own((signal.default_int_handler, _raise_and_remember))
     if own:
-        _raise_if_unhandled()
+        if _state["unhandled"]:  # swallowed earlier inside watched(): raised before the call
+            _state["unhandled"] = False
+            raise KeyboardInterrupt
         _state["requested"] = False
         previous = signal.signal(signal.SIGINT, _record)
     _state["depth"] += 1
